@@ -1,0 +1,3 @@
+//! Readers and writers: bytes in, bytes out.
+
+pub mod keyword;
