@@ -1,0 +1,480 @@
+//! Per-element geometric quality metrics in both conventions, from corner positions.
+
+use serde::Serialize;
+
+use super::geom::{cos_between, cross, edge_extremes, norm, sub, V3};
+use super::verdict;
+use super::QualityError;
+use crate::model::{measure, ElementKind};
+
+/// The quality of one element. Every field is NaN where the metric does not apply to the element's
+/// kind (see [`Metric::applies_to`]) or where the element is too degenerate to have a value.
+///
+/// Pre-processor convention (LS-PrePost / HyperMesh, the positioning paper's Table I):
+/// - `warpage_deg`: quad: the larger of the angles between the normals of the two triangles of each
+///   diagonal split; triangle: 0; solid: the largest over its quadrilateral faces (tet: 0).
+/// - `aspect_ratio`: longest edge / shortest edge of the element (identical to Verdict's edge ratio).
+/// - `skew_deg`: quad: 90 - the smaller angle between the lines joining opposite edge midpoints;
+///   triangle: 90 - the smallest angle between a median and the line joining the midpoints of the
+///   two edges beside it; solid: the largest over all its faces.
+/// - `jacobian_ratio`: min det(J) / max |det(J)| over the element's **corner nodes** (not Gauss
+///   points); 1 for an ideal element, negative when a corner is inverted. Shells use the corner areas
+///   signed by the normal at the centre; tets and triangles have constant J (1, or -1 inverted).
+///
+/// Verdict convention (as VTK's vtkMeshQuality computes it, in VTK node order):
+/// - `scaled_jacobian`, `jacobian`: all kinds except beams (triangles have no Verdict Jacobian);
+/// - `verdict_aspect_ratio`: triangle, quad and tet only (Verdict has none for hex and wedge);
+/// - `verdict_skew`: quad and hex only; `verdict_warpage`: quad only (min(...)^3, 1 = flat);
+/// - `verdict_face_warpage`, `verdict_face_skew`: hex and penta, the worst Verdict warpage (lowest)
+///   and skew (highest) over their quadrilateral faces.
+///
+/// Size: `measure` is the length, area or signed volume; `characteristic_length` is LS-DYNA's
+/// time-step length (see [`super::timestep`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ElementQuality {
+    pub warpage_deg: f64,
+    pub aspect_ratio: f64,
+    pub skew_deg: f64,
+    pub jacobian_ratio: f64,
+    pub scaled_jacobian: f64,
+    pub jacobian: f64,
+    pub verdict_aspect_ratio: f64,
+    pub verdict_skew: f64,
+    pub verdict_warpage: f64,
+    pub verdict_face_warpage: f64,
+    pub verdict_face_skew: f64,
+    pub measure: f64,
+    pub characteristic_length: f64,
+    /// Non-finite coordinates, a zero-length edge, (near) zero length, area or volume, or a metric
+    /// that applies to the kind without a finite value.
+    pub degenerate: bool,
+}
+
+impl ElementQuality {
+    const NAN: ElementQuality = ElementQuality {
+        warpage_deg: f64::NAN,
+        aspect_ratio: f64::NAN,
+        skew_deg: f64::NAN,
+        jacobian_ratio: f64::NAN,
+        scaled_jacobian: f64::NAN,
+        jacobian: f64::NAN,
+        verdict_aspect_ratio: f64::NAN,
+        verdict_skew: f64::NAN,
+        verdict_warpage: f64::NAN,
+        verdict_face_warpage: f64::NAN,
+        verdict_face_skew: f64::NAN,
+        measure: f64::NAN,
+        characteristic_length: f64::NAN,
+        degenerate: true,
+    };
+
+    /// An element is inverted when a corner Jacobian is negative (and it is not degenerate).
+    pub fn is_inverted(&self) -> bool {
+        !self.degenerate && self.jacobian_ratio < 0.0
+    }
+}
+
+/// The metrics a report covers, in report and CSV column order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Metric {
+    WarpageDeg,
+    AspectRatio,
+    SkewDeg,
+    JacobianRatio,
+    ScaledJacobian,
+    Jacobian,
+    VerdictAspectRatio,
+    VerdictSkew,
+    VerdictWarpage,
+    VerdictFaceWarpage,
+    VerdictFaceSkew,
+    Measure,
+    CharacteristicLength,
+    TimeStep,
+}
+
+impl Metric {
+    pub const ALL: [Metric; 14] = [
+        Metric::WarpageDeg,
+        Metric::AspectRatio,
+        Metric::SkewDeg,
+        Metric::JacobianRatio,
+        Metric::ScaledJacobian,
+        Metric::Jacobian,
+        Metric::VerdictAspectRatio,
+        Metric::VerdictSkew,
+        Metric::VerdictWarpage,
+        Metric::VerdictFaceWarpage,
+        Metric::VerdictFaceSkew,
+        Metric::Measure,
+        Metric::CharacteristicLength,
+        Metric::TimeStep,
+    ];
+
+    /// The column name (also the JSON name).
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::WarpageDeg => "warpage_deg",
+            Metric::AspectRatio => "aspect_ratio",
+            Metric::SkewDeg => "skew_deg",
+            Metric::JacobianRatio => "jacobian_ratio",
+            Metric::ScaledJacobian => "scaled_jacobian",
+            Metric::Jacobian => "jacobian",
+            Metric::VerdictAspectRatio => "verdict_aspect_ratio",
+            Metric::VerdictSkew => "verdict_skew",
+            Metric::VerdictWarpage => "verdict_warpage",
+            Metric::VerdictFaceWarpage => "verdict_face_warpage",
+            Metric::VerdictFaceSkew => "verdict_face_skew",
+            Metric::Measure => "measure",
+            Metric::CharacteristicLength => "characteristic_length",
+            Metric::TimeStep => "time_step",
+        }
+    }
+
+    /// Whether the metric has a value for elements of this kind.
+    pub fn applies_to(self, kind: ElementKind) -> bool {
+        use ElementKind::*;
+        match self {
+            Metric::Measure | Metric::CharacteristicLength | Metric::TimeStep => true,
+            Metric::WarpageDeg | Metric::AspectRatio | Metric::SkewDeg | Metric::JacobianRatio => {
+                kind != Beam2
+            }
+            Metric::ScaledJacobian => kind != Beam2,
+            Metric::Jacobian => !matches!(kind, Beam2 | Tri3),
+            Metric::VerdictAspectRatio => matches!(kind, Tri3 | Quad4 | Tet4),
+            Metric::VerdictSkew => matches!(kind, Quad4 | Hex8),
+            Metric::VerdictWarpage => kind == Quad4,
+            Metric::VerdictFaceWarpage | Metric::VerdictFaceSkew => matches!(kind, Hex8 | Penta6),
+        }
+    }
+
+    /// The metric's value in an element's quality; NaN for the time step, which needs a material.
+    pub fn of(self, q: &ElementQuality) -> f64 {
+        match self {
+            Metric::WarpageDeg => q.warpage_deg,
+            Metric::AspectRatio => q.aspect_ratio,
+            Metric::SkewDeg => q.skew_deg,
+            Metric::JacobianRatio => q.jacobian_ratio,
+            Metric::ScaledJacobian => q.scaled_jacobian,
+            Metric::Jacobian => q.jacobian,
+            Metric::VerdictAspectRatio => q.verdict_aspect_ratio,
+            Metric::VerdictSkew => q.verdict_skew,
+            Metric::VerdictWarpage => q.verdict_warpage,
+            Metric::VerdictFaceWarpage => q.verdict_face_warpage,
+            Metric::VerdictFaceSkew => q.verdict_face_skew,
+            Metric::Measure => q.measure,
+            Metric::CharacteristicLength => q.characteristic_length,
+            Metric::TimeStep => f64::NAN,
+        }
+    }
+}
+
+/// LS-DYNA penta6 (quad n1..n4, n5 above edge n1-n2, n6 above edge n3-n4) to VTK wedge order
+/// (triangle 0 1 2, triangle 3 4 5 with 3 above 0, positive when 3 4 5 lies on the side the
+/// right-hand normal of 0 1 2 points to): n2 n1 n5 / n3 n4 n6.
+pub const PENTA6_TO_VTK_WEDGE: [usize; 6] = [1, 0, 4, 2, 3, 5];
+
+const HEX_EDGES: [(usize, usize); 12] = [
+    (0, 1),
+    (1, 2),
+    (2, 3),
+    (3, 0),
+    (4, 5),
+    (5, 6),
+    (6, 7),
+    (7, 4),
+    (0, 4),
+    (1, 5),
+    (2, 6),
+    (3, 7),
+];
+const HEX_QUADS: [[usize; 4]; 6] = [
+    [0, 1, 2, 3],
+    [4, 5, 6, 7],
+    [0, 1, 5, 4],
+    [1, 2, 6, 5],
+    [2, 3, 7, 6],
+    [3, 0, 4, 7],
+];
+const PENTA_EDGES: [(usize, usize); 9] = [
+    (0, 1),
+    (1, 2),
+    (2, 3),
+    (3, 0),
+    (0, 4),
+    (1, 4),
+    (2, 5),
+    (3, 5),
+    (4, 5),
+];
+const PENTA_QUADS: [[usize; 4]; 3] = [[0, 1, 2, 3], [1, 2, 5, 4], [3, 0, 4, 5]];
+const PENTA_TRIS: [[usize; 3]; 2] = [[0, 1, 4], [2, 3, 5]];
+const TET_EDGES: [(usize, usize); 6] = [(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)];
+const TET_TRIS: [[usize; 3]; 4] = [[0, 1, 2], [0, 1, 3], [1, 2, 3], [0, 2, 3]];
+const QUAD_EDGES: [(usize, usize); 4] = [(0, 1), (1, 2), (2, 3), (3, 0)];
+const TRI_EDGES: [(usize, usize); 3] = [(0, 1), (1, 2), (2, 0)];
+
+/// The quality of one element from its corner positions, in the model's (LS-DYNA) node order.
+/// `corners` must hold exactly `kind.node_count()` positions.
+pub fn element_quality(kind: ElementKind, corners: &[V3]) -> Result<ElementQuality, QualityError> {
+    let expected = kind.node_count();
+    if corners.len() != expected {
+        return Err(QualityError::WrongCornerCount {
+            kind,
+            expected,
+            got: corners.len(),
+        });
+    }
+    if !corners.iter().all(|p| p.iter().all(|c| c.is_finite())) {
+        return Ok(ElementQuality::NAN);
+    }
+    let mut q = match kind {
+        ElementKind::Hex8 => corners.try_into().map(hex),
+        ElementKind::Penta6 => corners.try_into().map(penta),
+        ElementKind::Tet4 => corners.try_into().map(tet),
+        ElementKind::Quad4 => corners.try_into().map(quad),
+        ElementKind::Tri3 => corners.try_into().map(tri),
+        ElementKind::Beam2 => corners.try_into().map(beam),
+    }
+    .map_err(|_| QualityError::WrongCornerCount {
+        kind,
+        expected,
+        got: corners.len(),
+    })?;
+    q.degenerate = q.degenerate
+        || Metric::ALL
+            .iter()
+            .any(|&m| m != Metric::TimeStep && m.applies_to(kind) && !m.of(&q).is_finite());
+    Ok(q)
+}
+
+/// Degenerate by size: a zero-length edge or a (near) zero measure relative to the longest edge.
+fn tiny(lmax: f64, lmin: f64, measure: f64, dim: i32) -> bool {
+    lmax <= 0.0 || lmin <= 1e-12 * lmax || measure.abs() <= 1e-12 * lmax.powi(dim)
+}
+
+fn ratio(min: f64, max_abs: f64) -> f64 {
+    if max_abs > 0.0 {
+        min / max_abs
+    } else {
+        f64::NAN
+    }
+}
+
+fn deg_from_cos(c: f64) -> f64 {
+    c.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+fn deg_from_sin(s: f64) -> f64 {
+    s.clamp(-1.0, 1.0).asin().to_degrees()
+}
+
+fn gather<const N: usize>(p: &[V3], idx: [usize; N]) -> [V3; N] {
+    idx.map(|i| p[i])
+}
+
+/// Cosine of the pre-processor warpage angle of a quad: the smaller of the cosines between the
+/// normals of the two triangles of each diagonal split.
+fn quad_warp_cos(p: &[V3; 4]) -> f64 {
+    let d02 = sub(p[2], p[0]);
+    let d13 = sub(p[3], p[1]);
+    let split02 = cos_between(cross(sub(p[1], p[0]), d02), cross(d02, sub(p[3], p[0])));
+    let split13 = cos_between(cross(sub(p[2], p[1]), d13), cross(d13, sub(p[0], p[1])));
+    split02.min(split13)
+}
+
+/// Sine of the pre-processor skew of a triangle: the largest |cos| between a median and the
+/// opposite edge (which is parallel to the line joining the two adjacent edge midpoints).
+fn tri_skew_sin(p: &[V3; 3]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for i in 0..3 {
+        let (a, b, c) = (p[i], p[(i + 1) % 3], p[(i + 2) % 3]);
+        let mid = [
+            (b[0] + c[0]) / 2.0,
+            (b[1] + c[1]) / 2.0,
+            (b[2] + c[2]) / 2.0,
+        ];
+        worst = worst.max(cos_between(sub(mid, a), sub(c, b)).abs());
+    }
+    worst
+}
+
+fn quad_area(p: &[V3; 4]) -> f64 {
+    0.5 * norm(cross(sub(p[2], p[0]), sub(p[3], p[1])))
+}
+
+fn tri_area(p: &[V3; 3]) -> f64 {
+    0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])))
+}
+
+/// Worst faces of a solid: (min warpage cosine, max pre-processor skew sine, min Verdict
+/// warpage, max Verdict skew, max face area) over its quadrilateral and triangular faces.
+struct Faces {
+    warp_cos: f64,
+    skew_sin: f64,
+    verdict_warpage: f64,
+    verdict_skew: f64,
+    area_max: f64,
+}
+
+fn faces(p: &[V3], quads: &[[usize; 4]], tris: &[[usize; 3]]) -> Faces {
+    let mut f = Faces {
+        warp_cos: 1.0,
+        skew_sin: 0.0,
+        verdict_warpage: if quads.is_empty() {
+            f64::NAN
+        } else {
+            f64::INFINITY
+        },
+        verdict_skew: if quads.is_empty() { f64::NAN } else { 0.0 },
+        area_max: 0.0,
+    };
+    for &quad in quads {
+        let q = gather(p, quad);
+        let skew = verdict::quad_skew(&q);
+        f.warp_cos = nan_min(f.warp_cos, quad_warp_cos(&q));
+        f.skew_sin = nan_max(f.skew_sin, skew);
+        f.verdict_warpage = nan_min(f.verdict_warpage, verdict::quad_warpage(&q));
+        f.verdict_skew = nan_max(f.verdict_skew, skew);
+        f.area_max = f.area_max.max(quad_area(&q));
+    }
+    for &tri in tris {
+        let t = gather(p, tri);
+        f.skew_sin = nan_max(f.skew_sin, tri_skew_sin(&t));
+        f.area_max = f.area_max.max(tri_area(&t));
+    }
+    f
+}
+
+/// min and max that propagate NaN (a NaN face makes the element's value NaN, hence degenerate).
+fn nan_min(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.min(b)
+    }
+}
+
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+fn hex(p: &[V3; 8]) -> ElementQuality {
+    let v = verdict::hex(p);
+    let f = faces(p, &HEX_QUADS, &[]);
+    let (lmax, lmin) = edge_extremes(p, &HEX_EDGES);
+    let volume = measure(ElementKind::Hex8, p);
+    ElementQuality {
+        warpage_deg: deg_from_cos(f.warp_cos),
+        aspect_ratio: lmax / lmin,
+        skew_deg: deg_from_sin(f.skew_sin),
+        jacobian_ratio: ratio(v.corner_min, v.corner_max_abs),
+        scaled_jacobian: v.scaled_jacobian,
+        jacobian: v.jacobian,
+        verdict_skew: v.skew,
+        verdict_face_warpage: f.verdict_warpage,
+        verdict_face_skew: f.verdict_skew,
+        measure: volume,
+        characteristic_length: volume.abs() / f.area_max,
+        degenerate: tiny(lmax, lmin, volume, 3),
+        ..ElementQuality::NAN
+    }
+}
+
+fn penta(p: &[V3; 6]) -> ElementQuality {
+    let v = verdict::wedge(&gather(p, PENTA6_TO_VTK_WEDGE));
+    let f = faces(p, &PENTA_QUADS, &PENTA_TRIS);
+    let (lmax, lmin) = edge_extremes(p, &PENTA_EDGES);
+    let volume = measure(ElementKind::Penta6, p);
+    ElementQuality {
+        warpage_deg: deg_from_cos(f.warp_cos),
+        aspect_ratio: lmax / lmin,
+        skew_deg: deg_from_sin(f.skew_sin),
+        jacobian_ratio: ratio(v.corner_min, v.corner_max_abs),
+        scaled_jacobian: v.scaled_jacobian,
+        jacobian: v.jacobian,
+        verdict_face_warpage: f.verdict_warpage,
+        verdict_face_skew: f.verdict_skew,
+        measure: volume,
+        characteristic_length: volume.abs() / f.area_max,
+        degenerate: tiny(lmax, lmin, volume, 3),
+        ..ElementQuality::NAN
+    }
+}
+
+fn tet(p: &[V3; 4]) -> ElementQuality {
+    let v = verdict::tet(p);
+    let f = faces(p, &[], &TET_TRIS);
+    let (lmax, lmin) = edge_extremes(p, &TET_EDGES);
+    let volume = v.jacobian / 6.0;
+    ElementQuality {
+        warpage_deg: 0.0,
+        aspect_ratio: lmax / lmin,
+        skew_deg: deg_from_sin(f.skew_sin),
+        jacobian_ratio: ratio(v.jacobian, v.jacobian.abs()),
+        scaled_jacobian: v.scaled_jacobian,
+        jacobian: v.jacobian,
+        verdict_aspect_ratio: v.aspect_ratio,
+        measure: volume,
+        // The smallest altitude: 3 V / largest face area.
+        characteristic_length: 3.0 * volume.abs() / f.area_max,
+        degenerate: tiny(lmax, lmin, volume, 3),
+        ..ElementQuality::NAN
+    }
+}
+
+fn quad(p: &[V3; 4]) -> ElementQuality {
+    let v = verdict::quad(p);
+    let (lmax, lmin) = edge_extremes(p, &QUAD_EDGES);
+    let area = quad_area(p);
+    ElementQuality {
+        warpage_deg: deg_from_cos(quad_warp_cos(p)),
+        aspect_ratio: lmax / lmin,
+        skew_deg: deg_from_sin(v.skew),
+        jacobian_ratio: ratio(v.corner_min, v.corner_max_abs),
+        scaled_jacobian: v.scaled_jacobian,
+        jacobian: v.jacobian,
+        verdict_aspect_ratio: v.aspect_ratio,
+        verdict_skew: v.skew,
+        verdict_warpage: v.warpage,
+        measure: area,
+        // LS-DYNA ISDO = 0, beta = 0: A / max(L1..L4).
+        characteristic_length: area / lmax,
+        degenerate: tiny(lmax, lmin, area, 2),
+        ..ElementQuality::NAN
+    }
+}
+
+fn tri(p: &[V3; 3]) -> ElementQuality {
+    let v = verdict::tri(p);
+    let (lmax, lmin) = edge_extremes(p, &TRI_EDGES);
+    let area = 0.5 * v.double_area;
+    ElementQuality {
+        warpage_deg: 0.0,
+        aspect_ratio: lmax / lmin,
+        skew_deg: deg_from_sin(tri_skew_sin(p)),
+        jacobian_ratio: if area > 0.0 { 1.0 } else { f64::NAN },
+        scaled_jacobian: v.scaled_jacobian,
+        verdict_aspect_ratio: v.aspect_ratio,
+        measure: area,
+        // LS-DYNA ISDO = 0, beta = 1: 2 A / max(L1, L2, L3).
+        characteristic_length: 2.0 * area / lmax,
+        degenerate: tiny(lmax, lmin, area, 2),
+        ..ElementQuality::NAN
+    }
+}
+
+fn beam(p: &[V3; 2]) -> ElementQuality {
+    let length = norm(sub(p[1], p[0]));
+    ElementQuality {
+        measure: length,
+        characteristic_length: length,
+        degenerate: length <= 0.0,
+        ..ElementQuality::NAN
+    }
+}

@@ -1,0 +1,471 @@
+//! The quality report of a whole model: per-element records, overall and per-part summaries.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use super::metrics::{element_quality, ElementQuality, Metric};
+use super::timestep::{DefaultReason, MaterialProps, PartMaterial};
+use super::QualityError;
+use crate::model::{ElementKind, FeModel, PartKind, Topology};
+
+/// Limits beyond which an element counts as poor (pre-processor convention).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Thresholds {
+    /// Count elements whose Jacobian ratio is below this (default 0.3).
+    pub jacobian_ratio_min: f64,
+    /// Count elements whose warpage is above this, degrees (default 30).
+    pub warpage_deg_max: f64,
+    /// Count elements whose aspect ratio is above this (default 5).
+    pub aspect_ratio_max: f64,
+    /// Count elements whose skew is above this, degrees (default 60).
+    pub skew_deg_max: f64,
+    /// Count elements whose time step is below this, in the model's time unit (default: none).
+    pub time_step_min: Option<f64>,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds {
+            jacobian_ratio_min: 0.3,
+            warpage_deg_max: 30.0,
+            aspect_ratio_max: 5.0,
+            skew_deg_max: 60.0,
+            time_step_min: None,
+        }
+    }
+}
+
+/// Options of [`evaluate`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct QualityOptions {
+    pub thresholds: Thresholds,
+    /// Bins of each overall histogram (default 10; 0 leaves the histograms out).
+    pub histogram_bins: usize,
+    /// LS-DYNA's time-step scale factor TSSFAC applied to the smallest element time step (0.9).
+    pub tssfac: f64,
+}
+
+impl Default for QualityOptions {
+    fn default() -> Self {
+        QualityOptions {
+            thresholds: Thresholds::default(),
+            histogram_bins: 10,
+            tssfac: 0.9,
+        }
+    }
+}
+
+/// One element's results.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ElementRecord {
+    pub id: u64,
+    pub part: u64,
+    pub kind: ElementKind,
+    pub quality: ElementQuality,
+    /// LS-DYNA's element time-step estimate (NaN for rigid materials).
+    pub time_step: f64,
+}
+
+impl ElementRecord {
+    pub fn value(&self, metric: Metric) -> f64 {
+        match metric {
+            Metric::TimeStep => self.time_step,
+            m => m.of(&self.quality),
+        }
+    }
+}
+
+/// A metric's extreme value and the element where it occurs (the lowest id on ties).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Extreme {
+    pub value: f64,
+    pub element: u64,
+}
+
+/// Equal-width bins between the metric's finite minimum and maximum; a constant metric puts every
+/// value in the first bin.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Histogram {
+    pub lo: f64,
+    pub hi: f64,
+    pub counts: Vec<usize>,
+}
+
+/// Statistics of one metric over the elements it applies to; non-finite values are left out.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MetricStats {
+    pub metric: Metric,
+    /// Elements with a finite value.
+    pub count: usize,
+    pub min: Option<Extreme>,
+    pub max: Option<Extreme>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub histogram: Option<Histogram>,
+}
+
+/// Counts of elements beyond the thresholds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ThresholdCounts {
+    pub jacobian_ratio_below: usize,
+    pub warpage_deg_above: usize,
+    pub aspect_ratio_above: usize,
+    pub skew_deg_above: usize,
+    pub time_step_below: usize,
+}
+
+/// A summary over a set of elements (the whole model or one part).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub elements: usize,
+    pub by_kind: BTreeMap<ElementKind, usize>,
+    pub metrics: Vec<MetricStats>,
+    pub beyond_thresholds: ThresholdCounts,
+    /// Ids of elements with a negative corner Jacobian, sorted.
+    pub inverted: Vec<u64>,
+    /// Ids of degenerate elements (see [`ElementQuality::degenerate`]), sorted.
+    pub degenerate: Vec<u64>,
+}
+
+impl Summary {
+    pub fn stats(&self, metric: Metric) -> Option<&MetricStats> {
+        self.metrics.iter().find(|s| s.metric == metric)
+    }
+}
+
+/// Where a part's time-step material came from.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "source", rename_all = "snake_case")]
+pub enum MaterialSource {
+    Own {
+        material: u64,
+        props: MaterialProps,
+    },
+    Rigid {
+        material: u64,
+    },
+    Typical {
+        kind: PartKind,
+        props: MaterialProps,
+        #[serde(flatten)]
+        reason: DefaultReason,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PartSummary {
+    pub part: u64,
+    pub title: String,
+    pub kind: PartKind,
+    pub material: MaterialSource,
+    pub summary: Summary,
+}
+
+/// The quality report of a model. Serialises to JSON without the per-element records (see
+/// [`QualityReport::to_csv`] for those).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct QualityReport {
+    /// Which conventions the fields use.
+    pub conventions: &'static str,
+    pub options: QualityOptions,
+    pub overall: Summary,
+    /// By part id.
+    pub parts: Vec<PartSummary>,
+    /// Parts whose time step uses typical values of their kind, with the reason, by part id.
+    pub parts_with_default_material: Vec<u64>,
+    /// Parts with a rigid material (no time step), by part id.
+    pub rigid_parts: Vec<u64>,
+    /// TSSFAC x the smallest element time step, with that element.
+    pub solver_time_step: Option<Extreme>,
+    #[serde(skip)]
+    pub elements: Vec<ElementRecord>,
+}
+
+pub const CONVENTIONS: &str = "warpage_deg, aspect_ratio, skew_deg, jacobian_ratio: pre-processor \
+convention (degrees; Jacobian ratio at corner nodes); scaled_jacobian, jacobian, verdict_*: Verdict \
+(VTK vtkMeshQuality); time_step: LS-DYNA element estimate without TSSFAC, in the model's time unit";
+
+/// Evaluate every element of `model` at `positions` (aligned with `model.nodes`; the model's own
+/// positions or posed ones).
+pub fn evaluate(
+    model: &FeModel,
+    topo: &Topology,
+    positions: &[[f64; 3]],
+    options: &QualityOptions,
+) -> Result<QualityReport, QualityError> {
+    if positions.len() != model.nodes.len() {
+        return Err(QualityError::PositionCount {
+            expected: model.nodes.len(),
+            got: positions.len(),
+        });
+    }
+    if topo.element_nodes.len() != model.elements.len() {
+        return Err(QualityError::TopologyMismatch {
+            elements: model.elements.len(),
+            topology: topo.element_nodes.len(),
+        });
+    }
+
+    // Part ids in order, each with its material, resolved once.
+    let mut part_ids: Vec<u64> = model.parts.iter().map(|p| p.id).collect();
+    part_ids.extend(model.elements.iter().map(|e| e.part));
+    part_ids.sort_unstable();
+    part_ids.dedup();
+    let part_slot: HashMap<u64, usize> = part_ids
+        .iter()
+        .enumerate()
+        .map(|(i, &id)| (id, i))
+        .collect();
+    let materials: Vec<PartMaterial> = part_ids
+        .iter()
+        .map(|&id| PartMaterial::resolve(model, id))
+        .collect();
+
+    let mut elements = Vec::with_capacity(model.elements.len());
+    let mut element_slot = Vec::with_capacity(model.elements.len());
+    let mut last: Option<(u64, usize)> = None;
+    let mut corners = [[0.0; 3]; 8];
+    for (e, idx) in model.elements.iter().zip(&topo.element_nodes) {
+        let n = e.kind.node_count();
+        let mut complete = true;
+        for (c, &i) in corners.iter_mut().zip(&idx[..n]) {
+            match positions.get(i as usize) {
+                Some(&p) => *c = p,
+                None => complete = false,
+            }
+        }
+        if !complete {
+            return Err(QualityError::NodeIndex { element: e.id });
+        }
+        let quality = element_quality(e.kind, &corners[..n])?;
+        let slot = match last {
+            Some((id, s)) if id == e.part => s,
+            _ => {
+                let s = part_slot.get(&e.part).copied().unwrap_or_default();
+                last = Some((e.part, s));
+                s
+            }
+        };
+        let time_step = materials
+            .get(slot)
+            .and_then(PartMaterial::props)
+            .map_or(f64::NAN, |m| {
+                m.time_step(e.kind, quality.characteristic_length)
+            });
+        elements.push(ElementRecord {
+            id: e.id,
+            part: e.part,
+            kind: e.kind,
+            quality,
+            time_step,
+        });
+        element_slot.push(slot);
+    }
+
+    let mut overall = Accumulator::default();
+    let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
+    for (r, &slot) in elements.iter().zip(&element_slot) {
+        overall.add(r, &options.thresholds);
+        if let Some(acc) = per_part.get_mut(slot) {
+            acc.add(r, &options.thresholds);
+        }
+    }
+    let mut overall = overall.finish();
+    if options.histogram_bins > 0 {
+        for stats in &mut overall.metrics {
+            stats.histogram = histogram(&elements, stats, options.histogram_bins);
+        }
+    }
+
+    let mut parts = Vec::new();
+    let mut parts_with_default_material = Vec::new();
+    let mut rigid_parts = Vec::new();
+    for ((&id, material), acc) in part_ids.iter().zip(materials).zip(per_part) {
+        let part = model.part(id);
+        let material = match material {
+            PartMaterial::Own(props) => MaterialSource::Own {
+                material: part.map_or(0, |p| p.material),
+                props,
+            },
+            PartMaterial::Rigid { material } => {
+                rigid_parts.push(id);
+                MaterialSource::Rigid { material }
+            }
+            PartMaterial::Typical {
+                kind,
+                props,
+                reason,
+            } => {
+                if acc.elements > 0 {
+                    parts_with_default_material.push(id);
+                }
+                MaterialSource::Typical {
+                    kind,
+                    props,
+                    reason,
+                }
+            }
+        };
+        parts.push(PartSummary {
+            part: id,
+            title: part.map(|p| p.title.clone()).unwrap_or_default(),
+            kind: part.map(|p| p.kind).unwrap_or_default(),
+            material,
+            summary: acc.finish(),
+        });
+    }
+
+    let solver_time_step = overall
+        .stats(Metric::TimeStep)
+        .and_then(|s| s.min)
+        .map(|m| Extreme {
+            value: options.tssfac * m.value,
+            element: m.element,
+        });
+    Ok(QualityReport {
+        conventions: CONVENTIONS,
+        options: *options,
+        overall,
+        parts,
+        parts_with_default_material,
+        rigid_parts,
+        solver_time_step,
+        elements,
+    })
+}
+
+#[derive(Default)]
+struct Accumulator {
+    elements: usize,
+    by_kind: BTreeMap<ElementKind, usize>,
+    stats: [Stat; Metric::ALL.len()],
+    beyond: ThresholdCounts,
+    inverted: Vec<u64>,
+    degenerate: Vec<u64>,
+}
+
+#[derive(Clone, Copy, Default)]
+struct Stat {
+    count: usize,
+    min: Option<Extreme>,
+    max: Option<Extreme>,
+}
+
+impl Accumulator {
+    fn add(&mut self, r: &ElementRecord, t: &Thresholds) {
+        self.elements += 1;
+        *self.by_kind.entry(r.kind).or_default() += 1;
+        for (stat, &metric) in self.stats.iter_mut().zip(Metric::ALL.iter()) {
+            let v = r.value(metric);
+            if !v.is_finite() {
+                continue;
+            }
+            stat.count += 1;
+            let better = |old: Option<Extreme>, lower: bool| match old {
+                None => true,
+                Some(o) => {
+                    if lower {
+                        v < o.value || (v == o.value && r.id < o.element)
+                    } else {
+                        v > o.value || (v == o.value && r.id < o.element)
+                    }
+                }
+            };
+            if better(stat.min, true) {
+                stat.min = Some(Extreme {
+                    value: v,
+                    element: r.id,
+                });
+            }
+            if better(stat.max, false) {
+                stat.max = Some(Extreme {
+                    value: v,
+                    element: r.id,
+                });
+            }
+        }
+        let q = &r.quality;
+        let b = &mut self.beyond;
+        b.jacobian_ratio_below += usize::from(q.jacobian_ratio < t.jacobian_ratio_min);
+        b.warpage_deg_above += usize::from(q.warpage_deg > t.warpage_deg_max);
+        b.aspect_ratio_above += usize::from(q.aspect_ratio > t.aspect_ratio_max);
+        b.skew_deg_above += usize::from(q.skew_deg > t.skew_deg_max);
+        b.time_step_below += usize::from(t.time_step_min.is_some_and(|m| r.time_step < m));
+        if q.is_inverted() {
+            self.inverted.push(r.id);
+        }
+        if q.degenerate {
+            self.degenerate.push(r.id);
+        }
+    }
+
+    fn finish(mut self) -> Summary {
+        self.inverted.sort_unstable();
+        self.degenerate.sort_unstable();
+        Summary {
+            elements: self.elements,
+            by_kind: self.by_kind,
+            metrics: Metric::ALL
+                .iter()
+                .zip(self.stats)
+                .map(|(&metric, s)| MetricStats {
+                    metric,
+                    count: s.count,
+                    min: s.min,
+                    max: s.max,
+                    histogram: None,
+                })
+                .collect(),
+            beyond_thresholds: self.beyond,
+            inverted: self.inverted,
+            degenerate: self.degenerate,
+        }
+    }
+}
+
+fn histogram(elements: &[ElementRecord], stats: &MetricStats, bins: usize) -> Option<Histogram> {
+    let (lo, hi) = (stats.min?.value, stats.max?.value);
+    let mut counts = vec![0; bins];
+    let width = (hi - lo) / bins as f64;
+    for r in elements {
+        let v = r.value(stats.metric);
+        if v.is_finite() {
+            let bin = if width > 0.0 {
+                ((v - lo) / width) as usize
+            } else {
+                0
+            };
+            if let Some(c) = counts.get_mut(bin.min(bins - 1)) {
+                *c += 1;
+            }
+        }
+    }
+    Some(Histogram { lo, hi, counts })
+}
+
+impl QualityReport {
+    /// One row per element: `element_id, part_id, kind`, one column per [`Metric`], then
+    /// `inverted, degenerate`; metrics without a value are empty.
+    pub fn to_csv(&self) -> String {
+        let mut out = String::from("element_id,part_id,kind");
+        for m in Metric::ALL {
+            out.push(',');
+            out.push_str(m.name());
+        }
+        out.push_str(",inverted,degenerate\n");
+        for r in &self.elements {
+            let _ = write!(out, "{},{},{}", r.id, r.part, r.kind.name());
+            for m in Metric::ALL {
+                let v = r.value(m);
+                if v.is_finite() {
+                    let _ = write!(out, ",{v}");
+                } else {
+                    out.push(',');
+                }
+            }
+            let _ = writeln!(out, ",{},{}", r.quality.is_inverted(), r.quality.degenerate);
+        }
+        out
+    }
+}

@@ -1,0 +1,310 @@
+//! Verdict's metrics (Sandia's Verdict library, as VTK's `vtkMeshQuality` runs it), written from its
+//! definitions, in VTK node order. Where Verdict returns a sentinel for a degenerate element (0,
+//! `DBL_MIN` or `DBL_MAX`, depending on the metric) these functions return NaN, which the caller
+//! reports as degenerate.
+
+use super::geom::{add, cross, det, dot, norm, norm2, sub, V3};
+
+/// Verdict's `VERDICT_DBL_MIN`, below which it treats a length or area as zero.
+const DBL_MIN: f64 = 1.0e-30;
+
+fn nan_if_tiny(value: f64, scale: f64) -> f64 {
+    if scale < DBL_MIN {
+        f64::NAN
+    } else {
+        value
+    }
+}
+
+/// Verdict metrics of a quadrilateral, plus its signed corner areas (the corner Jacobians).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Quad {
+    pub scaled_jacobian: f64,
+    pub jacobian: f64,
+    pub aspect_ratio: f64,
+    pub skew: f64,
+    pub warpage: f64,
+    pub corner_min: f64,
+    pub corner_max_abs: f64,
+}
+
+pub(crate) fn quad(p: &[V3; 4]) -> Quad {
+    let e = [
+        sub(p[1], p[0]),
+        sub(p[2], p[1]),
+        sub(p[3], p[2]),
+        sub(p[0], p[3]),
+    ];
+    let l = [norm(e[0]), norm(e[1]), norm(e[2]), norm(e[3])];
+    // Corner normals: incoming edge x outgoing edge.
+    let c = [
+        cross(e[3], e[0]),
+        cross(e[0], e[1]),
+        cross(e[1], e[2]),
+        cross(e[2], e[3]),
+    ];
+    // Unit normal at the centre, from the principal axes.
+    let centre = cross(sub(e[0], e[2]), sub(e[1], e[3]));
+    let cn = norm(centre);
+    let unit = [centre[0] / cn, centre[1] / cn, centre[2] / cn];
+    let areas = [
+        dot(unit, c[0]),
+        dot(unit, c[1]),
+        dot(unit, c[2]),
+        dot(unit, c[3]),
+    ];
+    let jacobian = areas.iter().copied().fold(f64::INFINITY, f64::min);
+    let corner_max_abs = areas.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+
+    let lmin = l.iter().copied().fold(f64::INFINITY, f64::min);
+    let scaled = (areas[0] / (l[0] * l[3]))
+        .min(areas[1] / (l[1] * l[0]))
+        .min(areas[2] / (l[2] * l[1]))
+        .min(areas[3] / (l[3] * l[2]));
+    let scaled_jacobian = nan_if_tiny(scaled, lmin);
+
+    let lmax = l.iter().copied().fold(0.0_f64, f64::max);
+    let denominator = norm(cross(e[0], e[1])) + norm(cross(e[2], e[3]));
+    let aspect_ratio = nan_if_tiny(
+        0.5 * lmax * (l[0] + l[1] + l[2] + l[3]) / denominator,
+        denominator,
+    );
+
+    Quad {
+        scaled_jacobian,
+        jacobian: nan_if_tiny(jacobian, cn),
+        aspect_ratio,
+        skew: quad_skew(p),
+        warpage: warpage_from_corner_normals(&c),
+        corner_min: nan_if_tiny(jacobian, cn),
+        corner_max_abs,
+    }
+}
+
+/// Quadrilateral skew: |X1_hat . X2_hat| with the principal axes X1 = P1 + P2 - P3 - P0 and
+/// X2 = P2 + P3 - P0 - P1.
+pub(crate) fn quad_skew(p: &[V3; 4]) -> f64 {
+    let x1 = sub(add(p[1], p[2]), add(p[3], p[0]));
+    let x2 = sub(add(p[2], p[3]), add(p[0], p[1]));
+    let (n1, n2) = (norm(x1), norm(x2));
+    nan_if_tiny(nan_if_tiny((dot(x1, x2) / (n1 * n2)).abs(), n1), n2)
+}
+
+/// Quadrilateral warpage as Verdict's code computes it (VTK's value): min(n0 . n2, n1 . n3)^3 with
+/// the unit corner normals n_i; 1 for a flat quad, falling towards -1 as it folds. (Verdict's
+/// documentation states 1 - min(...)^3 instead; the code, and VTK, return this.)
+pub(crate) fn quad_warpage(p: &[V3; 4]) -> f64 {
+    let e = [
+        sub(p[1], p[0]),
+        sub(p[2], p[1]),
+        sub(p[3], p[2]),
+        sub(p[0], p[3]),
+    ];
+    warpage_from_corner_normals(&[
+        cross(e[3], e[0]),
+        cross(e[0], e[1]),
+        cross(e[1], e[2]),
+        cross(e[2], e[3]),
+    ])
+}
+
+fn warpage_from_corner_normals(c: &[V3; 4]) -> f64 {
+    let cl = [norm(c[0]), norm(c[1]), norm(c[2]), norm(c[3])];
+    let clmin = cl.iter().copied().fold(f64::INFINITY, f64::min);
+    let w = (dot(c[0], c[2]) / (cl[0] * cl[2])).min(dot(c[1], c[3]) / (cl[1] * cl[3]));
+    nan_if_tiny(w * w * w, clmin)
+}
+
+/// Verdict metrics of a triangle (Verdict as VTK runs it has no triangle Jacobian).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Tri {
+    pub scaled_jacobian: f64,
+    pub aspect_ratio: f64,
+    /// Twice the area.
+    pub double_area: f64,
+}
+
+pub(crate) fn tri(p: &[V3; 3]) -> Tri {
+    let a = sub(p[1], p[0]);
+    let b = sub(p[2], p[1]);
+    let c = sub(p[0], p[2]);
+    let (la, lb, lc) = (norm(a), norm(b), norm(c));
+    let double_area = norm(cross(a, b));
+    let max_product = (la * lc).max(lb * lc).max(la * lb);
+    let scaled_jacobian = nan_if_tiny(2.0 / 3f64.sqrt() * double_area / max_product, max_product);
+    let lmax = la.max(lb).max(lc);
+    let aspect_ratio = nan_if_tiny(
+        3f64.sqrt() / 6.0 * lmax * (la + lb + lc) / double_area,
+        double_area,
+    );
+    Tri {
+        scaled_jacobian,
+        aspect_ratio,
+        double_area,
+    }
+}
+
+/// Verdict metrics of a tetrahedron; `jacobian` is six times the signed volume.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Tet {
+    pub scaled_jacobian: f64,
+    pub jacobian: f64,
+    pub aspect_ratio: f64,
+}
+
+pub(crate) fn tet(p: &[V3; 4]) -> Tet {
+    let ab = sub(p[1], p[0]);
+    let ac = sub(p[2], p[0]);
+    let ad = sub(p[3], p[0]);
+    let bc = sub(p[2], p[1]);
+    let bd = sub(p[3], p[1]);
+    let cd = sub(p[3], p[2]);
+    let jacobian = det(ad, ab, ac);
+    let (ab2, ac2, ad2, bc2, bd2, cd2) = (
+        norm2(ab),
+        norm2(ac),
+        norm2(ad),
+        norm2(bc),
+        norm2(bd),
+        norm2(cd),
+    );
+    // Product of the squared lengths of the three edges at each vertex.
+    let at_vertex = (ab2 * ac2 * ad2)
+        .max(ab2 * bc2 * bd2)
+        .max(ac2 * bc2 * cd2)
+        .max(ad2 * bd2 * cd2);
+    let length_product = at_vertex.sqrt().max(jacobian.abs());
+    let scaled_jacobian = nan_if_tiny(2f64.sqrt() * jacobian / length_product, length_product);
+    let hm = ab2.max(ac2).max(ad2).max(bc2).max(bd2).max(cd2).sqrt();
+    let twice_faces =
+        norm(cross(ab, bc)) + norm(cross(ab, ad)) + norm(cross(ac, ad)) + norm(cross(bc, cd));
+    let aspect_ratio = nan_if_tiny(
+        6f64.sqrt() / 12.0 * hm * twice_faces / jacobian.abs(),
+        jacobian.abs(),
+    );
+    Tet {
+        scaled_jacobian,
+        jacobian,
+        aspect_ratio,
+    }
+}
+
+/// Verdict metrics of a hexahedron, plus the extremes of its eight corner Jacobians.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Hex {
+    pub scaled_jacobian: f64,
+    pub jacobian: f64,
+    pub skew: f64,
+    pub corner_min: f64,
+    pub corner_max_abs: f64,
+}
+
+/// The three principal axes of a hexahedron (Verdict's `calc_hex_efg`).
+fn hex_axes(p: &[V3; 8]) -> [V3; 3] {
+    let s = |i: [usize; 4], j: [usize; 4]| -> V3 {
+        let plus = add(add(p[i[0]], p[i[1]]), add(p[i[2]], p[i[3]]));
+        let minus = add(add(p[j[0]], p[j[1]]), add(p[j[2]], p[j[3]]));
+        sub(plus, minus)
+    };
+    [
+        s([1, 2, 5, 6], [0, 3, 4, 7]),
+        s([2, 3, 6, 7], [0, 1, 4, 5]),
+        s([4, 5, 6, 7], [0, 1, 2, 3]),
+    ]
+}
+
+/// At each corner: the corner and its three neighbours in the order that gives a positive determinant
+/// for a right-handed element.
+const HEX_CORNERS: [[usize; 4]; 8] = [
+    [0, 1, 3, 4],
+    [1, 2, 0, 5],
+    [2, 3, 1, 6],
+    [3, 0, 2, 7],
+    [4, 7, 5, 0],
+    [5, 4, 6, 1],
+    [6, 5, 7, 2],
+    [7, 6, 4, 3],
+];
+
+pub(crate) fn hex(p: &[V3; 8]) -> Hex {
+    let axes = hex_axes(p);
+    let centre_det = det(axes[0], axes[1], axes[2]);
+    let centre_len2 = [norm2(axes[0]), norm2(axes[1]), norm2(axes[2])];
+    let mut jacobian = centre_det / 64.0;
+    let mut scaled = centre_det / (centre_len2[0] * centre_len2[1] * centre_len2[2]).sqrt();
+    let mut min_len2 = centre_len2[0].min(centre_len2[1]).min(centre_len2[2]);
+    let mut corner_min = f64::INFINITY;
+    let mut corner_max_abs: f64 = 0.0;
+    for [c, a, b, d] in HEX_CORNERS {
+        let (x, y, z) = (sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c]));
+        let j = det(x, y, z);
+        let (lx, ly, lz) = (norm2(x), norm2(y), norm2(z));
+        min_len2 = min_len2.min(lx).min(ly).min(lz);
+        jacobian = jacobian.min(j);
+        scaled = scaled.min(j / (lx * ly * lz).sqrt());
+        corner_min = corner_min.min(j);
+        corner_max_abs = corner_max_abs.max(j.abs());
+    }
+    let unit = |v: V3, l2: f64| {
+        let l = l2.sqrt();
+        [v[0] / l, v[1] / l, v[2] / l]
+    };
+    let u = [
+        unit(axes[0], centre_len2[0]),
+        unit(axes[1], centre_len2[1]),
+        unit(axes[2], centre_len2[2]),
+    ];
+    let skew = dot(u[0], u[1])
+        .abs()
+        .max(dot(u[0], u[2]).abs())
+        .max(dot(u[1], u[2]).abs());
+    let axes_min = centre_len2[0].min(centre_len2[1]).min(centre_len2[2]);
+    Hex {
+        scaled_jacobian: nan_if_tiny(scaled, min_len2),
+        jacobian,
+        skew: nan_if_tiny(skew, axes_min),
+        corner_min,
+        corner_max_abs,
+    }
+}
+
+/// Verdict metrics of a wedge (VTK order: triangle 0 1 2, triangle 3 4 5 with 3 above 0), plus the
+/// extremes of its six corner Jacobians.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Wedge {
+    pub scaled_jacobian: f64,
+    pub jacobian: f64,
+    pub corner_min: f64,
+    pub corner_max_abs: f64,
+}
+
+/// At each corner c: the nodes a, b, d of Verdict's vectors vec1 = Pa - Pc, vec2 = Pb - Pc,
+/// vec3 = Pd - Pc; the corner determinant is vec2 . (vec1 x vec3).
+const WEDGE_CORNERS: [[usize; 4]; 6] = [
+    [0, 1, 3, 2],
+    [1, 2, 4, 0],
+    [2, 0, 5, 1],
+    [3, 0, 4, 5],
+    [4, 1, 5, 3],
+    [5, 3, 4, 2],
+];
+
+pub(crate) fn wedge(p: &[V3; 6]) -> Wedge {
+    let mut jacobian = f64::INFINITY;
+    let mut scaled = f64::INFINITY;
+    let mut corner_max_abs: f64 = 0.0;
+    for [c, a, b, d] in WEDGE_CORNERS {
+        let (v1, v2, v3) = (sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c]));
+        let j = det(v2, v1, v3);
+        let lengths = (norm2(v1) * norm2(v2) * norm2(v3)).sqrt();
+        jacobian = jacobian.min(j);
+        scaled = scaled.min(j / lengths);
+        corner_max_abs = corner_max_abs.max(j.abs());
+    }
+    Wedge {
+        scaled_jacobian: scaled * 2.0 / 3f64.sqrt(),
+        jacobian,
+        corner_min: jacobian,
+        corner_max_abs,
+    }
+}
