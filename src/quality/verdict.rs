@@ -63,11 +63,13 @@ pub(crate) fn quad(p: &[V3; 4]) -> Quad {
         .min(areas[3] / (l[3] * l[2]));
     let scaled_jacobian = nan_if_tiny(scaled, lmin);
 
+    // VTK 9.7's Verdict: L_max (L0 + L1 + L2 + L3) / (sum of the signed corner areas); older Verdict
+    // divided by 2 (|L0 x L1| + |L2 x L3|) instead, which differs only for warped quads.
     let lmax = l.iter().copied().fold(0.0_f64, f64::max);
-    let denominator = norm(cross(e[0], e[1])) + norm(cross(e[2], e[3]));
+    let area_sum = areas[0] + areas[1] + areas[2] + areas[3];
     let aspect_ratio = nan_if_tiny(
-        0.5 * lmax * (l[0] + l[1] + l[2] + l[3]) / denominator,
-        denominator,
+        lmax * (l[0] + l[1] + l[2] + l[3]) / area_sum,
+        area_sum.abs(),
     );
 
     Quad {
