@@ -93,7 +93,8 @@ pub struct Histogram {
     pub counts: Vec<usize>,
 }
 
-/// Statistics of one metric over the elements it applies to; non-finite values are left out.
+/// Statistics of one metric over the non-degenerate elements it applies to (degenerate elements
+/// are listed in [`Summary::degenerate`] instead); non-finite values are left out.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MetricStats {
     pub metric: Metric,
@@ -105,7 +106,7 @@ pub struct MetricStats {
     pub histogram: Option<Histogram>,
 }
 
-/// Counts of elements beyond the thresholds.
+/// Counts of elements beyond the thresholds (degenerate elements are counted as degenerate only).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct ThresholdCounts {
     pub jacobian_ratio_below: usize,
@@ -356,6 +357,10 @@ impl Accumulator {
     fn add(&mut self, r: &ElementRecord, t: &Thresholds) {
         self.elements += 1;
         *self.by_kind.entry(r.kind).or_default() += 1;
+        if r.quality.degenerate {
+            self.degenerate.push(r.id);
+            return;
+        }
         for (stat, &metric) in self.stats.iter_mut().zip(Metric::ALL.iter()) {
             let v = r.value(metric);
             if !v.is_finite() {
@@ -395,9 +400,6 @@ impl Accumulator {
         if q.is_inverted() {
             self.inverted.push(r.id);
         }
-        if q.degenerate {
-            self.degenerate.push(r.id);
-        }
     }
 
     fn finish(mut self) -> Summary {
@@ -428,7 +430,7 @@ fn histogram(elements: &[ElementRecord], stats: &MetricStats, bins: usize) -> Op
     let (lo, hi) = (stats.min?.value, stats.max?.value);
     let mut counts = vec![0; bins];
     let width = (hi - lo) / bins as f64;
-    for r in elements {
+    for r in elements.iter().filter(|r| !r.quality.degenerate) {
         let v = r.value(stats.metric);
         if v.is_finite() {
             let bin = if width > 0.0 {
