@@ -186,8 +186,8 @@ mod tests {
             youngs_modulus: 1.0,
             poisson_ratio: 0.25,
         };
-        let shell = (1.0 / (1.0e-6 * (1.0 - 0.0625))).sqrt();
-        let solid = (0.75 / (1.25 * 0.5 * 1.0e-6)).sqrt();
+        let shell = (1.0_f64 / (1.0e-6 * (1.0 - 0.0625))).sqrt();
+        let solid = (0.75_f64 / (1.25 * 0.5 * 1.0e-6)).sqrt();
         assert!((m.wave_speed(ElementKind::Quad4) - shell).abs() < 1e-9);
         assert!((m.wave_speed(ElementKind::Hex8) - solid).abs() < 1e-9);
         assert!((m.wave_speed(ElementKind::Beam2) - 1000.0).abs() < 1e-9);
