@@ -1,0 +1,109 @@
+//! Full quality evaluation of a generated 150k-element hex model (structured 50 x 50 x 60 grid of
+//! 2 mm cells with seeded jitter), natively on one core. Prints ms per evaluation.
+//!
+//!     cargo bench --bench quality
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use repose::model::{Element, ElementKind, FeModel, Material, Node, Part, PartKind, Topology};
+use repose::quality::{element_quality, evaluate, QualityOptions};
+
+/// A small xorshift generator: deterministic jitter without a dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeModel {
+    let mut rng = Rng(seed);
+    let id = |i: usize, j: usize, k: usize| (1 + i + (nx + 1) * (j + (ny + 1) * k)) as u64;
+    let mut nodes = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
+    for k in 0..=nz {
+        for j in 0..=ny {
+            for i in 0..=nx {
+                let mut pos = [i as f64 * h, j as f64 * h, k as f64 * h];
+                for c in &mut pos {
+                    *c += jitter * h * (rng.next() - 0.5);
+                }
+                nodes.push(Node { id: id(i, j, k), pos });
+            }
+        }
+    }
+    let mut elements = Vec::with_capacity(nx * ny * nz);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let n = [
+                    id(i, j, k),
+                    id(i + 1, j, k),
+                    id(i + 1, j + 1, k),
+                    id(i, j + 1, k),
+                    id(i, j, k + 1),
+                    id(i + 1, j, k + 1),
+                    id(i + 1, j + 1, k + 1),
+                    id(i, j + 1, k + 1),
+                ];
+                let part = 1 + (k * 4 / nz) as u64;
+                elements.push(Element { id: elements.len() as u64 + 1, part, kind: ElementKind::Hex8, nodes: n });
+            }
+        }
+    }
+    let parts = (1..=4)
+        .map(|id| Part { id, title: format!("block {id}"), kind: PartKind::Flesh, material: id, ..Part::default() })
+        .collect();
+    let materials = (1..=4)
+        .map(|id| Material {
+            id,
+            keyword: "*MAT_ELASTIC".into(),
+            title: None,
+            density: Some(1.0e-6),
+            youngs_modulus: Some(0.01 * id as f64),
+            poisson_ratio: Some(0.45),
+            text: String::new(),
+        })
+        .collect();
+    FeModel { nodes, elements, parts, materials, ..FeModel::default() }
+}
+
+fn main() {
+    let model = grid(50, 50, 60, 2.0, 0.4, 0x5eed_2026);
+    let topo = Topology::new(&model).expect("generated topology");
+    let positions = model.positions();
+    let options = QualityOptions::default();
+    println!("{} hex elements, {} nodes", model.elements.len(), model.nodes.len());
+
+    let time = |label: &str, runs: usize, f: &mut dyn FnMut()| {
+        f();
+        let mut best = f64::INFINITY;
+        let mut total = 0.0;
+        for _ in 0..runs {
+            let t = Instant::now();
+            f();
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            best = best.min(ms);
+            total += ms;
+        }
+        println!("{label}: best {best:.2} ms, mean {:.2} ms over {runs} runs", total / runs as f64);
+    };
+    time("element metrics only", 20, &mut || {
+        let mut corners = [[0.0; 3]; 8];
+        let mut acc = 0.0;
+        for idx in &topo.element_nodes {
+            for (c, &i) in corners.iter_mut().zip(idx) {
+                *c = positions[i as usize];
+            }
+            acc += element_quality(ElementKind::Hex8, &corners).map_or(0.0, |q| q.scaled_jacobian);
+        }
+        black_box(acc);
+    });
+    time("full report (evaluate)", 20, &mut || {
+        black_box(evaluate(&model, &topo, &positions, &options).expect("report"));
+    });
+}
