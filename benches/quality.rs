@@ -32,7 +32,10 @@ fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeMo
                 for c in &mut pos {
                     *c += jitter * h * (rng.next() - 0.5);
                 }
-                nodes.push(Node { id: id(i, j, k), pos });
+                nodes.push(Node {
+                    id: id(i, j, k),
+                    pos,
+                });
             }
         }
     }
@@ -51,12 +54,23 @@ fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeMo
                     id(i, j + 1, k + 1),
                 ];
                 let part = 1 + (k * 4 / nz) as u64;
-                elements.push(Element { id: elements.len() as u64 + 1, part, kind: ElementKind::Hex8, nodes: n });
+                elements.push(Element {
+                    id: elements.len() as u64 + 1,
+                    part,
+                    kind: ElementKind::Hex8,
+                    nodes: n,
+                });
             }
         }
     }
     let parts = (1..=4)
-        .map(|id| Part { id, title: format!("block {id}"), kind: PartKind::Flesh, material: id, ..Part::default() })
+        .map(|id| Part {
+            id,
+            title: format!("block {id}"),
+            kind: PartKind::Flesh,
+            material: id,
+            ..Part::default()
+        })
         .collect();
     let materials = (1..=4)
         .map(|id| Material {
@@ -69,7 +83,13 @@ fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeMo
             text: String::new(),
         })
         .collect();
-    FeModel { nodes, elements, parts, materials, ..FeModel::default() }
+    FeModel {
+        nodes,
+        elements,
+        parts,
+        materials,
+        ..FeModel::default()
+    }
 }
 
 fn main() {
@@ -77,7 +97,11 @@ fn main() {
     let topo = Topology::new(&model).expect("generated topology");
     let positions = model.positions();
     let options = QualityOptions::default();
-    println!("{} hex elements, {} nodes", model.elements.len(), model.nodes.len());
+    println!(
+        "{} hex elements, {} nodes",
+        model.elements.len(),
+        model.nodes.len()
+    );
 
     let time = |label: &str, runs: usize, f: &mut dyn FnMut()| {
         f();
@@ -90,7 +114,10 @@ fn main() {
             best = best.min(ms);
             total += ms;
         }
-        println!("{label}: best {best:.2} ms, mean {:.2} ms over {runs} runs", total / runs as f64);
+        println!(
+            "{label}: best {best:.2} ms, mean {:.2} ms over {runs} runs",
+            total / runs as f64
+        );
     };
     time("element metrics only", 20, &mut || {
         let mut corners = [[0.0; 3]; 8];

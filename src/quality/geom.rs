@@ -52,18 +52,3 @@ pub(crate) fn cos_between(a: V3, b: V3) -> f64 {
         f64::NAN
     }
 }
-
-/// Longest and shortest of the given squared lengths, as lengths.
-#[inline]
-pub(crate) fn edge_extremes(p: &[V3], edges: &[(usize, usize)]) -> (f64, f64) {
-    let mut lo = f64::INFINITY;
-    let mut hi: f64 = 0.0;
-    for &(i, j) in edges {
-        if let (Some(&a), Some(&b)) = (p.get(i), p.get(j)) {
-            let l2 = norm2(sub(a, b));
-            lo = lo.min(l2);
-            hi = hi.max(l2);
-        }
-    }
-    (hi.sqrt(), lo.sqrt())
-}

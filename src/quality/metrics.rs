@@ -2,10 +2,10 @@
 
 use serde::Serialize;
 
-use super::geom::{cos_between, cross, edge_extremes, norm, sub, V3};
+use super::geom::{cos_between, cross, dot, norm, norm2, sub, V3};
 use super::verdict;
 use super::QualityError;
-use crate::model::{measure, ElementKind};
+use crate::model::ElementKind;
 
 /// The quality of one element. Every field is NaN where the metric does not apply to the element's
 /// kind (see [`Metric::applies_to`]) or where the element is too degenerate to have a value.
@@ -175,45 +175,19 @@ impl Metric {
 /// right-hand normal of 0 1 2 points to): n2 n1 n5 / n3 n4 n6.
 pub const PENTA6_TO_VTK_WEDGE: [usize; 6] = [1, 0, 4, 2, 3, 5];
 
-const HEX_EDGES: [(usize, usize); 12] = [
-    (0, 1),
-    (1, 2),
-    (2, 3),
-    (3, 0),
-    (4, 5),
-    (5, 6),
-    (6, 7),
-    (7, 4),
-    (0, 4),
-    (1, 5),
-    (2, 6),
-    (3, 7),
-];
+// Faces of each solid, outward for a positive element (the same as the model's validation uses),
+// so that their vector areas also give the volume. Together they hold every edge.
 const HEX_QUADS: [[usize; 4]; 6] = [
-    [0, 1, 2, 3],
+    [0, 3, 2, 1],
     [4, 5, 6, 7],
     [0, 1, 5, 4],
     [1, 2, 6, 5],
     [2, 3, 7, 6],
     [3, 0, 4, 7],
 ];
-const PENTA_EDGES: [(usize, usize); 9] = [
-    (0, 1),
-    (1, 2),
-    (2, 3),
-    (3, 0),
-    (0, 4),
-    (1, 4),
-    (2, 5),
-    (3, 5),
-    (4, 5),
-];
-const PENTA_QUADS: [[usize; 4]; 3] = [[0, 1, 2, 3], [1, 2, 5, 4], [3, 0, 4, 5]];
+const PENTA_QUADS: [[usize; 4]; 3] = [[0, 3, 2, 1], [1, 2, 5, 4], [3, 0, 4, 5]];
 const PENTA_TRIS: [[usize; 3]; 2] = [[0, 1, 4], [2, 3, 5]];
-const TET_EDGES: [(usize, usize); 6] = [(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)];
-const TET_TRIS: [[usize; 3]; 4] = [[0, 1, 2], [0, 1, 3], [1, 2, 3], [0, 2, 3]];
-const QUAD_EDGES: [(usize, usize); 4] = [(0, 1), (1, 2), (2, 3), (3, 0)];
-const TRI_EDGES: [(usize, usize); 3] = [(0, 1), (1, 2), (2, 0)];
+const TET_TRIS: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]];
 
 /// The quality of one element from its corner positions, in the model's (LS-DYNA) node order.
 /// `corners` must hold exactly `kind.node_count()` positions.
@@ -270,20 +244,6 @@ fn deg_from_sin(s: f64) -> f64 {
     s.clamp(-1.0, 1.0).asin().to_degrees()
 }
 
-fn gather<const N: usize>(p: &[V3], idx: [usize; N]) -> [V3; N] {
-    idx.map(|i| p[i])
-}
-
-/// Cosine of the pre-processor warpage angle of a quad: the smaller of the cosines between the
-/// normals of the two triangles of each diagonal split.
-fn quad_warp_cos(p: &[V3; 4]) -> f64 {
-    let d02 = sub(p[2], p[0]);
-    let d13 = sub(p[3], p[1]);
-    let split02 = cos_between(cross(sub(p[1], p[0]), d02), cross(d02, sub(p[3], p[0])));
-    let split13 = cos_between(cross(sub(p[2], p[1]), d13), cross(d13, sub(p[0], p[1])));
-    split02.min(split13)
-}
-
 /// Sine of the pre-processor skew of a triangle: the largest |cos| between a median and the
 /// opposite edge (which is parallel to the line joining the two adjacent edge midpoints).
 fn tri_skew_sin(p: &[V3; 3]) -> f64 {
@@ -295,56 +255,9 @@ fn tri_skew_sin(p: &[V3; 3]) -> f64 {
             (b[1] + c[1]) / 2.0,
             (b[2] + c[2]) / 2.0,
         ];
-        worst = worst.max(cos_between(sub(mid, a), sub(c, b)).abs());
+        worst = nan_max(worst, cos_between(sub(mid, a), sub(c, b)).abs());
     }
     worst
-}
-
-fn quad_area(p: &[V3; 4]) -> f64 {
-    0.5 * norm(cross(sub(p[2], p[0]), sub(p[3], p[1])))
-}
-
-fn tri_area(p: &[V3; 3]) -> f64 {
-    0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])))
-}
-
-/// Worst faces of a solid: (min warpage cosine, max pre-processor skew sine, min Verdict
-/// warpage, max Verdict skew, max face area) over its quadrilateral and triangular faces.
-struct Faces {
-    warp_cos: f64,
-    skew_sin: f64,
-    verdict_warpage: f64,
-    verdict_skew: f64,
-    area_max: f64,
-}
-
-fn faces(p: &[V3], quads: &[[usize; 4]], tris: &[[usize; 3]]) -> Faces {
-    let mut f = Faces {
-        warp_cos: 1.0,
-        skew_sin: 0.0,
-        verdict_warpage: if quads.is_empty() {
-            f64::NAN
-        } else {
-            f64::INFINITY
-        },
-        verdict_skew: if quads.is_empty() { f64::NAN } else { 0.0 },
-        area_max: 0.0,
-    };
-    for &quad in quads {
-        let q = gather(p, quad);
-        let skew = verdict::quad_skew(&q);
-        f.warp_cos = nan_min(f.warp_cos, quad_warp_cos(&q));
-        f.skew_sin = nan_max(f.skew_sin, skew);
-        f.verdict_warpage = nan_min(f.verdict_warpage, verdict::quad_warpage(&q));
-        f.verdict_skew = nan_max(f.verdict_skew, skew);
-        f.area_max = f.area_max.max(quad_area(&q));
-    }
-    for &tri in tris {
-        let t = gather(p, tri);
-        f.skew_sin = nan_max(f.skew_sin, tri_skew_sin(&t));
-        f.area_max = f.area_max.max(tri_area(&t));
-    }
-    f
 }
 
 /// min and max that propagate NaN (a NaN face makes the element's value NaN, hence degenerate).
@@ -364,45 +277,116 @@ fn nan_max(a: f64, b: f64) -> f64 {
     }
 }
 
+/// What a solid's faces give: the worst warpage cosine (1 without quadrilateral faces), the worst
+/// pre-processor skew sine, the worst Verdict quad skew (NaN without quadrilateral faces), the
+/// largest squared doubled face area, six times the volume (divergence theorem over the faces, each
+/// about its centroid) and the extreme squared edge lengths.
+struct Faces {
+    warp_cos: f64,
+    skew_sin: f64,
+    verdict_skew: f64,
+    twice_area2_max: f64,
+    six_volume: f64,
+    len2_min: f64,
+    len2_max: f64,
+}
+
+impl Faces {
+    fn area_max(&self) -> f64 {
+        0.5 * self.twice_area2_max.sqrt()
+    }
+
+    fn edge_ratio(&self) -> f64 {
+        (self.len2_max / self.len2_min).sqrt()
+    }
+}
+
+fn centroid_from<const N: usize>(origin: V3, pts: &[V3; N]) -> V3 {
+    let mut c = [0.0; 3];
+    for p in pts {
+        for a in 0..3 {
+            c[a] += (p[a] - origin[a]) / N as f64;
+        }
+    }
+    c
+}
+
+fn faces<const N: usize>(p: &[V3; N], quads: &[[usize; 4]], tris: &[[usize; 3]]) -> Faces {
+    let origin = p[0];
+    let mut f = Faces {
+        warp_cos: 1.0,
+        skew_sin: 0.0,
+        verdict_skew: if quads.is_empty() { f64::NAN } else { 0.0 },
+        twice_area2_max: 0.0,
+        six_volume: 0.0,
+        len2_min: f64::INFINITY,
+        len2_max: 0.0,
+    };
+    for quad in quads {
+        let q = quad.map(|i| p[i]);
+        let face = verdict::quad_face(&q);
+        f.warp_cos = nan_min(f.warp_cos, face.warp_cos);
+        f.skew_sin = nan_max(f.skew_sin, face.skew);
+        f.verdict_skew = nan_max(f.verdict_skew, face.skew);
+        f.twice_area2_max = f.twice_area2_max.max(norm2(face.twice_area));
+        f.six_volume += dot(centroid_from(origin, &q), face.twice_area);
+        for l2 in face.edge_len2 {
+            f.len2_min = f.len2_min.min(l2);
+            f.len2_max = f.len2_max.max(l2);
+        }
+    }
+    for tri in tris {
+        let t = tri.map(|i| p[i]);
+        let twice_area = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+        f.skew_sin = nan_max(f.skew_sin, tri_skew_sin(&t));
+        f.twice_area2_max = f.twice_area2_max.max(norm2(twice_area));
+        f.six_volume += dot(centroid_from(origin, &t), twice_area);
+        for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+            let l2 = norm2(sub(t[b], t[a]));
+            f.len2_min = f.len2_min.min(l2);
+            f.len2_max = f.len2_max.max(l2);
+        }
+    }
+    f
+}
+
 fn hex(p: &[V3; 8]) -> ElementQuality {
     let v = verdict::hex(p);
     let f = faces(p, &HEX_QUADS, &[]);
-    let (lmax, lmin) = edge_extremes(p, &HEX_EDGES);
-    let volume = measure(ElementKind::Hex8, p);
+    let volume = f.six_volume / 6.0;
     ElementQuality {
         warpage_deg: deg_from_cos(f.warp_cos),
-        aspect_ratio: lmax / lmin,
+        aspect_ratio: f.edge_ratio(),
         skew_deg: deg_from_sin(f.skew_sin),
         jacobian_ratio: ratio(v.corner_min, v.corner_max_abs),
         scaled_jacobian: v.scaled_jacobian,
         jacobian: v.jacobian,
         verdict_skew: v.skew,
-        verdict_face_warpage: f.verdict_warpage,
+        verdict_face_warpage: f.warp_cos.powi(3),
         verdict_face_skew: f.verdict_skew,
         measure: volume,
-        characteristic_length: volume.abs() / f.area_max,
-        degenerate: tiny(lmax, lmin, volume, 3),
+        characteristic_length: volume.abs() / f.area_max(),
+        degenerate: tiny(f.len2_max.sqrt(), f.len2_min.sqrt(), volume, 3),
         ..ElementQuality::NAN
     }
 }
 
 fn penta(p: &[V3; 6]) -> ElementQuality {
-    let v = verdict::wedge(&gather(p, PENTA6_TO_VTK_WEDGE));
+    let v = verdict::wedge(&PENTA6_TO_VTK_WEDGE.map(|i| p[i]));
     let f = faces(p, &PENTA_QUADS, &PENTA_TRIS);
-    let (lmax, lmin) = edge_extremes(p, &PENTA_EDGES);
-    let volume = measure(ElementKind::Penta6, p);
+    let volume = f.six_volume / 6.0;
     ElementQuality {
         warpage_deg: deg_from_cos(f.warp_cos),
-        aspect_ratio: lmax / lmin,
+        aspect_ratio: f.edge_ratio(),
         skew_deg: deg_from_sin(f.skew_sin),
         jacobian_ratio: ratio(v.corner_min, v.corner_max_abs),
         scaled_jacobian: v.scaled_jacobian,
         jacobian: v.jacobian,
-        verdict_face_warpage: f.verdict_warpage,
+        verdict_face_warpage: f.warp_cos.powi(3),
         verdict_face_skew: f.verdict_skew,
         measure: volume,
-        characteristic_length: volume.abs() / f.area_max,
-        degenerate: tiny(lmax, lmin, volume, 3),
+        characteristic_length: volume.abs() / f.area_max(),
+        degenerate: tiny(f.len2_max.sqrt(), f.len2_min.sqrt(), volume, 3),
         ..ElementQuality::NAN
     }
 }
@@ -410,11 +394,10 @@ fn penta(p: &[V3; 6]) -> ElementQuality {
 fn tet(p: &[V3; 4]) -> ElementQuality {
     let v = verdict::tet(p);
     let f = faces(p, &[], &TET_TRIS);
-    let (lmax, lmin) = edge_extremes(p, &TET_EDGES);
     let volume = v.jacobian / 6.0;
     ElementQuality {
         warpage_deg: 0.0,
-        aspect_ratio: lmax / lmin,
+        aspect_ratio: f.edge_ratio(),
         skew_deg: deg_from_sin(f.skew_sin),
         jacobian_ratio: ratio(v.jacobian, v.jacobian.abs()),
         scaled_jacobian: v.scaled_jacobian,
@@ -422,25 +405,27 @@ fn tet(p: &[V3; 4]) -> ElementQuality {
         verdict_aspect_ratio: v.aspect_ratio,
         measure: volume,
         // The smallest altitude: 3 V / largest face area.
-        characteristic_length: 3.0 * volume.abs() / f.area_max,
-        degenerate: tiny(lmax, lmin, volume, 3),
+        characteristic_length: 3.0 * volume.abs() / f.area_max(),
+        degenerate: tiny(f.len2_max.sqrt(), f.len2_min.sqrt(), volume, 3),
         ..ElementQuality::NAN
     }
 }
 
 fn quad(p: &[V3; 4]) -> ElementQuality {
     let v = verdict::quad(p);
-    let (lmax, lmin) = edge_extremes(p, &QUAD_EDGES);
-    let area = quad_area(p);
+    let len2 = v.face.edge_len2;
+    let lmax = len2.iter().copied().fold(0.0, f64::max).sqrt();
+    let lmin = len2.iter().copied().fold(f64::INFINITY, f64::min).sqrt();
+    let area = 0.5 * norm(v.face.twice_area);
     ElementQuality {
-        warpage_deg: deg_from_cos(quad_warp_cos(p)),
+        warpage_deg: deg_from_cos(v.face.warp_cos),
         aspect_ratio: lmax / lmin,
-        skew_deg: deg_from_sin(v.skew),
+        skew_deg: deg_from_sin(v.face.skew),
         jacobian_ratio: ratio(v.corner_min, v.corner_max_abs),
         scaled_jacobian: v.scaled_jacobian,
         jacobian: v.jacobian,
         verdict_aspect_ratio: v.aspect_ratio,
-        verdict_skew: v.skew,
+        verdict_skew: v.face.skew,
         verdict_warpage: v.warpage,
         measure: area,
         // LS-DYNA ISDO = 0, beta = 0: A / max(L1..L4).
@@ -452,7 +437,13 @@ fn quad(p: &[V3; 4]) -> ElementQuality {
 
 fn tri(p: &[V3; 3]) -> ElementQuality {
     let v = verdict::tri(p);
-    let (lmax, lmin) = edge_extremes(p, &TRI_EDGES);
+    let len2 = [
+        norm2(sub(p[1], p[0])),
+        norm2(sub(p[2], p[1])),
+        norm2(sub(p[0], p[2])),
+    ];
+    let lmax = len2.iter().copied().fold(0.0, f64::max).sqrt();
+    let lmin = len2.iter().copied().fold(f64::INFINITY, f64::min).sqrt();
     let area = 0.5 * v.double_area;
     ElementQuality {
         warpage_deg: 0.0,

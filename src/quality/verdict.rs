@@ -16,33 +16,78 @@ fn nan_if_tiny(value: f64, scale: f64) -> f64 {
     }
 }
 
+/// What a quadrilateral's edges, corner normals and principal axes give; shared by quad elements
+/// and the quadrilateral faces of solids.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct QuadFace {
+    /// Edges L0 = P1 - P0, L1 = P2 - P1, L2 = P3 - P2, L3 = P0 - P3.
+    pub edges: [V3; 4],
+    /// Squared edge lengths.
+    pub edge_len2: [f64; 4],
+    /// Corner normals (incoming edge x outgoing edge) at P0..P3.
+    pub corner_normals: [V3; 4],
+    /// min(n0 . n2, n1 . n3) of the unit corner normals. The triangles of the split along diagonal
+    /// 0-2 have normals n1 and n3, those of the split along 1-3 n0 and n2, so this is the cosine of
+    /// the pre-processor warpage angle, and its cube is Verdict's warpage. NaN if a corner normal
+    /// vanishes.
+    pub warp_cos: f64,
+    /// Verdict's skew |X1_hat . X2_hat|, X1 = L0 - L2, X2 = L1 - L3; NaN if an axis vanishes.
+    pub skew: f64,
+    /// (P2 - P0) x (P3 - P1) = n1 + n3: twice the vector area.
+    pub twice_area: V3,
+}
+
+pub(crate) fn quad_face(p: &[V3; 4]) -> QuadFace {
+    let edges = [
+        sub(p[1], p[0]),
+        sub(p[2], p[1]),
+        sub(p[3], p[2]),
+        sub(p[0], p[3]),
+    ];
+    let edge_len2 = edges.map(norm2);
+    let c = [
+        cross(edges[3], edges[0]),
+        cross(edges[0], edges[1]),
+        cross(edges[1], edges[2]),
+        cross(edges[2], edges[3]),
+    ];
+    let cl2 = c.map(norm2);
+    let tiny = cl2.iter().any(|&l2| l2.sqrt() < DBL_MIN);
+    let w = (dot(c[0], c[2]) / (cl2[0] * cl2[2]).sqrt())
+        .min(dot(c[1], c[3]) / (cl2[1] * cl2[3]).sqrt());
+    let x1 = sub(edges[0], edges[2]);
+    let x2 = sub(edges[1], edges[3]);
+    let (n1, n2) = (norm(x1), norm(x2));
+    let skew = nan_if_tiny(nan_if_tiny((dot(x1, x2) / (n1 * n2)).abs(), n1), n2);
+    QuadFace {
+        edges,
+        edge_len2,
+        corner_normals: c,
+        warp_cos: if tiny { f64::NAN } else { w },
+        skew,
+        twice_area: add(c[1], c[3]),
+    }
+}
+
 /// Verdict metrics of a quadrilateral, plus its signed corner areas (the corner Jacobians).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Quad {
+    pub face: QuadFace,
     pub scaled_jacobian: f64,
     pub jacobian: f64,
     pub aspect_ratio: f64,
-    pub skew: f64,
+    /// Verdict's warpage as its code (and VTK) computes it: min(n0 . n2, n1 . n3)^3, 1 for a flat
+    /// quad, falling towards -1 as it folds. (Verdict's documentation states 1 - min(...)^3; the
+    /// code returns this.)
     pub warpage: f64,
     pub corner_min: f64,
     pub corner_max_abs: f64,
 }
 
 pub(crate) fn quad(p: &[V3; 4]) -> Quad {
-    let e = [
-        sub(p[1], p[0]),
-        sub(p[2], p[1]),
-        sub(p[3], p[2]),
-        sub(p[0], p[3]),
-    ];
-    let l = [norm(e[0]), norm(e[1]), norm(e[2]), norm(e[3])];
-    // Corner normals: incoming edge x outgoing edge.
-    let c = [
-        cross(e[3], e[0]),
-        cross(e[0], e[1]),
-        cross(e[1], e[2]),
-        cross(e[2], e[3]),
-    ];
+    let face = quad_face(p);
+    let (e, c) = (&face.edges, &face.corner_normals);
+    let l = face.edge_len2.map(f64::sqrt);
     // Unit normal at the centre, from the principal axes.
     let centre = cross(sub(e[0], e[2]), sub(e[1], e[3]));
     let cn = norm(centre);
@@ -53,7 +98,7 @@ pub(crate) fn quad(p: &[V3; 4]) -> Quad {
         dot(unit, c[2]),
         dot(unit, c[3]),
     ];
-    let jacobian = areas.iter().copied().fold(f64::INFINITY, f64::min);
+    let jacobian = nan_if_tiny(areas.iter().copied().fold(f64::INFINITY, f64::min), cn);
     let corner_max_abs = areas.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
 
     let lmin = l.iter().copied().fold(f64::INFINITY, f64::min);
@@ -73,48 +118,14 @@ pub(crate) fn quad(p: &[V3; 4]) -> Quad {
     );
 
     Quad {
+        face,
         scaled_jacobian,
-        jacobian: nan_if_tiny(jacobian, cn),
+        jacobian,
         aspect_ratio,
-        skew: quad_skew(p),
-        warpage: warpage_from_corner_normals(&c),
-        corner_min: nan_if_tiny(jacobian, cn),
+        warpage: face.warp_cos.powi(3),
+        corner_min: jacobian,
         corner_max_abs,
     }
-}
-
-/// Quadrilateral skew: |X1_hat . X2_hat| with the principal axes X1 = P1 + P2 - P3 - P0 and
-/// X2 = P2 + P3 - P0 - P1.
-pub(crate) fn quad_skew(p: &[V3; 4]) -> f64 {
-    let x1 = sub(add(p[1], p[2]), add(p[3], p[0]));
-    let x2 = sub(add(p[2], p[3]), add(p[0], p[1]));
-    let (n1, n2) = (norm(x1), norm(x2));
-    nan_if_tiny(nan_if_tiny((dot(x1, x2) / (n1 * n2)).abs(), n1), n2)
-}
-
-/// Quadrilateral warpage as Verdict's code computes it (VTK's value): min(n0 . n2, n1 . n3)^3 with
-/// the unit corner normals n_i; 1 for a flat quad, falling towards -1 as it folds. (Verdict's
-/// documentation states 1 - min(...)^3 instead; the code, and VTK, return this.)
-pub(crate) fn quad_warpage(p: &[V3; 4]) -> f64 {
-    let e = [
-        sub(p[1], p[0]),
-        sub(p[2], p[1]),
-        sub(p[3], p[2]),
-        sub(p[0], p[3]),
-    ];
-    warpage_from_corner_normals(&[
-        cross(e[3], e[0]),
-        cross(e[0], e[1]),
-        cross(e[1], e[2]),
-        cross(e[2], e[3]),
-    ])
-}
-
-fn warpage_from_corner_normals(c: &[V3; 4]) -> f64 {
-    let cl = [norm(c[0]), norm(c[1]), norm(c[2]), norm(c[3])];
-    let clmin = cl.iter().copied().fold(f64::INFINITY, f64::min);
-    let w = (dot(c[0], c[2]) / (cl[0] * cl[2])).min(dot(c[1], c[3]) / (cl[1] * cl[3]));
-    nan_if_tiny(w * w * w, clmin)
 }
 
 /// Verdict metrics of a triangle (Verdict as VTK runs it has no triangle Jacobian).
