@@ -216,11 +216,16 @@ pub fn element_quality(kind: ElementKind, corners: &[V3]) -> Result<ElementQuali
         expected,
         got: corners.len(),
     })?;
-    q.degenerate = q.degenerate
-        || Metric::ALL
-            .iter()
-            .any(|&m| m != Metric::TimeStep && m.applies_to(kind) && !m.of(&q).is_finite());
+    q.degenerate = q.degenerate || !applicable_are_finite(kind, &q);
     Ok(q)
+}
+
+/// Whether every metric that applies to `kind` (the time step aside) has a finite value.
+fn applicable_are_finite(kind: ElementKind, q: &ElementQuality) -> bool {
+    Metric::ALL
+        .iter()
+        .filter(|m| **m != Metric::TimeStep && m.applies_to(kind))
+        .all(|m| m.of(q).is_finite())
 }
 
 /// Degenerate by size: a zero-length edge or a (near) zero measure relative to the longest edge.

@@ -274,9 +274,7 @@ pub fn evaluate(
     }
     let mut overall = overall.finish();
     if options.histogram_bins > 0 {
-        for stats in &mut overall.metrics {
-            stats.histogram = histogram(&elements, stats, options.histogram_bins);
-        }
+        histograms(&elements, &mut overall.metrics, options.histogram_bins);
     }
 
     let mut parts = Vec::new();
@@ -426,24 +424,31 @@ impl Accumulator {
     }
 }
 
-fn histogram(elements: &[ElementRecord], stats: &MetricStats, bins: usize) -> Option<Histogram> {
-    let (lo, hi) = (stats.min?.value, stats.max?.value);
-    let mut counts = vec![0; bins];
-    let width = (hi - lo) / bins as f64;
+/// Fill every metric's histogram in one pass over the elements.
+fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usize) {
+    let ranges: Vec<Option<(f64, f64)>> = metrics
+        .iter()
+        .map(|s| Some((s.min?.value, s.max?.value)))
+        .collect();
+    let mut counts = vec![vec![0usize; bins]; metrics.len()];
     for r in elements.iter().filter(|r| !r.quality.degenerate) {
-        let v = r.value(stats.metric);
-        if v.is_finite() {
-            let bin = if width > 0.0 {
-                ((v - lo) / width) as usize
-            } else {
-                0
-            };
-            if let Some(c) = counts.get_mut(bin.min(bins - 1)) {
-                *c += 1;
+        for ((s, range), c) in metrics.iter().zip(&ranges).zip(counts.iter_mut()) {
+            let v = r.value(s.metric);
+            if let (Some((lo, hi)), true) = (range, v.is_finite()) {
+                let bin = if hi > lo {
+                    ((v - lo) / (hi - lo) * bins as f64) as usize
+                } else {
+                    0
+                };
+                if let Some(slot) = c.get_mut(bin.min(bins - 1)) {
+                    *slot += 1;
+                }
             }
         }
     }
-    Some(Histogram { lo, hi, counts })
+    for ((s, range), counts) in metrics.iter_mut().zip(ranges).zip(counts) {
+        s.histogram = range.map(|(lo, hi)| Histogram { lo, hi, counts });
+    }
 }
 
 impl QualityReport {

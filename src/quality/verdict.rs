@@ -37,6 +37,7 @@ pub(crate) struct QuadFace {
     pub twice_area: V3,
 }
 
+#[inline]
 pub(crate) fn quad_face(p: &[V3; 4]) -> QuadFace {
     let edges = [
         sub(p[1], p[0]),
@@ -52,13 +53,17 @@ pub(crate) fn quad_face(p: &[V3; 4]) -> QuadFace {
         cross(edges[2], edges[3]),
     ];
     let cl2 = c.map(norm2);
-    let tiny = cl2.iter().any(|&l2| l2.sqrt() < DBL_MIN);
+    let tiny = cl2.iter().any(|&l2| l2 < DBL_MIN * DBL_MIN);
     let w = (dot(c[0], c[2]) / (cl2[0] * cl2[2]).sqrt())
         .min(dot(c[1], c[3]) / (cl2[1] * cl2[3]).sqrt());
     let x1 = sub(edges[0], edges[2]);
     let x2 = sub(edges[1], edges[3]);
-    let (n1, n2) = (norm(x1), norm(x2));
-    let skew = nan_if_tiny(nan_if_tiny((dot(x1, x2) / (n1 * n2)).abs(), n1), n2);
+    let (n1, n2) = (norm2(x1), norm2(x2));
+    let skew = if n1.min(n2) < DBL_MIN * DBL_MIN {
+        f64::NAN
+    } else {
+        dot(x1, x2).abs() / (n1 * n2).sqrt()
+    };
     QuadFace {
         edges,
         edge_len2,
@@ -258,20 +263,11 @@ pub(crate) fn hex(p: &[V3; 8]) -> Hex {
         corner_min = corner_min.min(j);
         corner_max_abs = corner_max_abs.max(j.abs());
     }
-    let unit = |v: V3, l2: f64| {
-        let l = l2.sqrt();
-        [v[0] / l, v[1] / l, v[2] / l]
-    };
-    let u = [
-        unit(axes[0], centre_len2[0]),
-        unit(axes[1], centre_len2[1]),
-        unit(axes[2], centre_len2[2]),
-    ];
-    let skew = dot(u[0], u[1])
-        .abs()
-        .max(dot(u[0], u[2]).abs())
-        .max(dot(u[1], u[2]).abs());
-    let axes_min = centre_len2[0].min(centre_len2[1]).min(centre_len2[2]);
+    let l2 = centre_len2;
+    let skew = (dot(axes[0], axes[1]).abs() / (l2[0] * l2[1]).sqrt())
+        .max(dot(axes[0], axes[2]).abs() / (l2[0] * l2[2]).sqrt())
+        .max(dot(axes[1], axes[2]).abs() / (l2[1] * l2[2]).sqrt());
+    let axes_min = l2[0].min(l2[1]).min(l2[2]).sqrt();
     Hex {
         scaled_jacobian: nan_if_tiny(scaled, min_len2),
         jacobian,
