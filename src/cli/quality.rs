@@ -1,0 +1,226 @@
+//! The `quality` and `sweep` commands. The command enum and model loading are wired in `mod.rs`;
+//! these functions take an already loaded model.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use repose::model::Topology;
+use repose::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
+use repose::FeModel;
+
+/// `repose quality MODEL [--json | --csv FILE]`: mesh quality and explicit time step.
+#[derive(Args, Debug, Clone)]
+pub struct QualityArgs {
+    /// Input model (.k, .key, .dyn or .glb).
+    pub model: PathBuf,
+    /// Print the report as JSON instead of a readable summary.
+    #[arg(long, conflicts_with = "csv")]
+    pub json: bool,
+    /// Write one CSV row per element to FILE (and print the summary).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Count elements whose Jacobian ratio is below this.
+    #[arg(long, default_value_t = 0.3)]
+    pub jacobian_min: f64,
+    /// Count elements whose warpage is above this, degrees.
+    #[arg(long, default_value_t = 30.0)]
+    pub warpage_max: f64,
+    /// Count elements whose aspect ratio is above this.
+    #[arg(long, default_value_t = 5.0)]
+    pub aspect_ratio_max: f64,
+    /// Count elements whose skew is above this, degrees.
+    #[arg(long, default_value_t = 60.0)]
+    pub skew_max: f64,
+    /// Count elements whose time step is below this, in the model's time unit.
+    #[arg(long)]
+    pub time_step_min: Option<f64>,
+}
+
+impl QualityArgs {
+    pub fn options(&self) -> QualityOptions {
+        QualityOptions {
+            thresholds: Thresholds {
+                jacobian_ratio_min: self.jacobian_min,
+                warpage_deg_max: self.warpage_max,
+                aspect_ratio_max: self.aspect_ratio_max,
+                skew_deg_max: self.skew_max,
+                time_step_min: self.time_step_min,
+            },
+            ..QualityOptions::default()
+        }
+    }
+}
+
+/// `repose sweep MODEL --motion ID --from A --to B --step S`: quality over a range of one motion.
+#[derive(Args, Debug, Clone)]
+pub struct SweepArgs {
+    /// Input model (.k, .key, .dyn or .glb).
+    pub model: PathBuf,
+    /// Motion id, e.g. `knee_r.flexion`.
+    #[arg(long)]
+    pub motion: String,
+    /// First angle, degrees.
+    #[arg(long)]
+    pub from: f64,
+    /// Last angle, degrees.
+    #[arg(long)]
+    pub to: f64,
+    /// Angle step, degrees.
+    #[arg(long)]
+    pub step: f64,
+}
+
+/// Evaluate `model` and print the summary (or JSON); write the CSV if asked.
+pub fn run_quality(args: &QualityArgs, model: &FeModel) -> Result<()> {
+    let topo = Topology::new(model).context("cannot resolve the model's connectivity")?;
+    let report = evaluate(model, &topo, &model.positions(), &args.options())?;
+    if let Some(path) = &args.csv {
+        std::fs::write(path, report.to_csv())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", summary(&report));
+    }
+    Ok(())
+}
+
+/// Refused until the positioner exists.
+pub fn run_sweep(args: &SweepArgs, _model: &FeModel) -> Result<()> {
+    bail!(
+        "sweep of {} from {} to {} deg needs the positioner, not yet implemented",
+        args.motion,
+        args.from,
+        args.to
+    )
+}
+
+fn fmt_extreme(e: Option<repose::quality::Extreme>) -> String {
+    e.map_or_else(
+        || "-".to_string(),
+        |e| format!("{:.4e} (element {})", e.value, e.element),
+    )
+}
+
+fn ids(list: &[u64]) -> String {
+    const SHOWN: usize = 20;
+    let mut s: Vec<String> = list.iter().take(SHOWN).map(u64::to_string).collect();
+    if list.len() > SHOWN {
+        s.push(format!("... {} more", list.len() - SHOWN));
+    }
+    s.join(" ")
+}
+
+/// A readable summary of a report.
+pub fn summary(report: &QualityReport) -> String {
+    use std::fmt::Write as _;
+    let o = &report.overall;
+    let t = &report.options.thresholds;
+    let mut s = String::new();
+    let kinds: Vec<String> = o
+        .by_kind
+        .iter()
+        .map(|(k, n)| format!("{n} {}", k.name()))
+        .collect();
+    let _ = writeln!(s, "{} elements: {}", o.elements, kinds.join(", "));
+    let _ = writeln!(s, "{}", report.conventions);
+    let _ = writeln!(s, "\n{:<24} {:>34} {:>34}", "metric", "min", "max");
+    for m in &o.metrics {
+        let _ = writeln!(
+            s,
+            "{:<24} {:>34} {:>34}",
+            m.metric.name(),
+            fmt_extreme(m.min),
+            fmt_extreme(m.max)
+        );
+    }
+    let b = &o.beyond_thresholds;
+    let _ = writeln!(s, "\nbeyond thresholds:");
+    let _ = writeln!(
+        s,
+        "  jacobian_ratio < {}: {}",
+        t.jacobian_ratio_min, b.jacobian_ratio_below
+    );
+    let _ = writeln!(
+        s,
+        "  warpage_deg > {}: {}",
+        t.warpage_deg_max, b.warpage_deg_above
+    );
+    let _ = writeln!(
+        s,
+        "  aspect_ratio > {}: {}",
+        t.aspect_ratio_max, b.aspect_ratio_above
+    );
+    let _ = writeln!(s, "  skew_deg > {}: {}", t.skew_deg_max, b.skew_deg_above);
+    if let Some(min) = t.time_step_min {
+        let _ = writeln!(s, "  time_step < {min}: {}", b.time_step_below);
+    }
+    let _ = writeln!(s, "inverted: {} {}", o.inverted.len(), ids(&o.inverted));
+    let _ = writeln!(
+        s,
+        "degenerate: {} {}",
+        o.degenerate.len(),
+        ids(&o.degenerate)
+    );
+    if let Some(dt) = report.solver_time_step {
+        let _ = writeln!(
+            s,
+            "solver time step (TSSFAC {} x smallest): {:.4e} (element {})",
+            report.options.tssfac, dt.value, dt.element
+        );
+    }
+    if !report.parts_with_default_material.is_empty() {
+        let _ = writeln!(s, "\nparts using typical material values:");
+        for p in report
+            .parts
+            .iter()
+            .filter(|p| report.parts_with_default_material.contains(&p.part))
+        {
+            let _ = writeln!(
+                s,
+                "  part {} {:?}: {}",
+                p.part,
+                p.title,
+                serde_json::to_string(&p.material).unwrap_or_default()
+            );
+        }
+    }
+    if !report.rigid_parts.is_empty() {
+        let _ = writeln!(
+            s,
+            "rigid parts (no time step): {}",
+            ids(&report.rigid_parts)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{:<8} {:<28} {:>8} {:>10} {:>10} {:>12}",
+        "part", "title", "elements", "jac min", "warp max", "dt min"
+    );
+    for p in &report.parts {
+        let stat = |m: Metric, min: bool| {
+            p.summary
+                .stats(m)
+                .and_then(|st| if min { st.min } else { st.max })
+                .map_or_else(|| "-".to_string(), |e| format!("{:.4}", e.value))
+        };
+        let dt = p
+            .summary
+            .stats(Metric::TimeStep)
+            .and_then(|st| st.min)
+            .map_or_else(|| "-".to_string(), |e| format!("{:.4e}", e.value));
+        let _ = writeln!(
+            s,
+            "{:<8} {:<28} {:>8} {:>10} {:>10} {:>12}",
+            p.part,
+            p.title.chars().take(28).collect::<String>(),
+            p.summary.elements,
+            stat(Metric::JacobianRatio, true),
+            stat(Metric::WarpageDeg, false),
+            dt
+        );
+    }
+    s
+}
