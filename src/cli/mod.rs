@@ -5,15 +5,18 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "repose", version, about = "Reposition human body finite-element models")]
+#[command(
+    name = "repose",
+    version,
+    about = "Reposition human body finite-element models"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand)]
-enum Command {
-}
+enum Command {}
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();

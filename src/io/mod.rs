@@ -1,3 +1,4 @@
 //! Readers and writers: bytes in, bytes out.
 
+pub mod fegltf;
 pub mod keyword;

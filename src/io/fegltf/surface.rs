@@ -1,0 +1,329 @@
+//! The display surface of a model: per part, the outer surface of its solids and its shells as
+//! triangles, plus its beams as line segments, all as indices into `FeModel::nodes`.
+//!
+//! "Outer" is per part: a solid face is on the surface when no other solid element *of the same part*
+//! has the same corner set. Each part is then closed on its own, which is what a viewer that hides
+//! parts needs. Faces are oriented outward (counter-clockwise seen from outside) for a positively
+//! oriented element; an element of negative volume has its faces reversed, so the display stays
+//! outward even for inverted elements. Triangles that repeat a node (degenerate elements) are dropped.
+
+use std::collections::HashMap;
+
+use crate::model::{ElementKind, FeModel};
+
+/// The triangles and line segments of one part, as node indices (into `FeModel::nodes`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct PartSurface {
+    /// The part id.
+    pub part: u64,
+    /// Counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// One segment per beam.
+    pub lines: Vec<[u32; 2]>,
+}
+
+/// Faces of each solid kind as local corner lists in LS-DYNA node order, outward for an element of
+/// positive volume. Quads are split along their first diagonal (corners 0-2).
+pub(crate) fn solid_faces(kind: ElementKind) -> &'static [&'static [usize]] {
+    match kind {
+        ElementKind::Hex8 => &[
+            &[0, 3, 2, 1],
+            &[4, 5, 6, 7],
+            &[0, 1, 5, 4],
+            &[1, 2, 6, 5],
+            &[2, 3, 7, 6],
+            &[3, 0, 4, 7],
+        ],
+        ElementKind::Penta6 => &[
+            &[0, 3, 2, 1],
+            &[0, 1, 4],
+            &[3, 5, 2],
+            &[1, 2, 5, 4],
+            &[0, 4, 5, 3],
+        ],
+        ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]],
+        ElementKind::Quad4 | ElementKind::Tri3 | ElementKind::Beam2 => &[],
+    }
+}
+
+type V3 = [f64; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Six times the signed volume enclosed by triangles (divergence theorem).
+pub fn six_signed_volume(positions: &[V3], triangles: &[[u32; 3]]) -> f64 {
+    let at = |i: u32| positions.get(i as usize).copied().unwrap_or([0.0; 3]);
+    triangles
+        .iter()
+        .map(|t| dot(at(t[0]), cross(at(t[1]), at(t[2]))))
+        .sum()
+}
+
+/// Split a polygon (3 or 4 corners) into triangles, dropping those that repeat a node.
+fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) {
+    let mut push = |t: [u32; 3]| {
+        if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+            out.push(t);
+        }
+    };
+    match *corners {
+        [a, b, c] => push([a, b, c]),
+        [a, b, c, d] => {
+            push([a, b, c]);
+            push([a, c, d]);
+        }
+        _ => {}
+    }
+}
+
+/// Every part's surface, in the order of `model.parts`. Elements whose part is not defined, or that
+/// refer to a node that is not defined, are not drawn. With duplicate node ids the first node wins.
+pub fn part_surfaces(model: &FeModel) -> Vec<PartSurface> {
+    let mut node_index: HashMap<u64, u32> = HashMap::with_capacity(model.nodes.len());
+    for (i, n) in model.nodes.iter().enumerate() {
+        let Ok(i) = u32::try_from(i) else { break };
+        node_index.entry(n.id).or_insert(i);
+    }
+    let mut by_part: HashMap<u64, Vec<usize>> = HashMap::new();
+    for (i, e) in model.elements.iter().enumerate() {
+        by_part.entry(e.part).or_default().push(i);
+    }
+    let positions: Vec<V3> = model.nodes.iter().map(|n| n.pos).collect();
+    model
+        .parts
+        .iter()
+        .map(|p| {
+            let elements = by_part.get(&p.id).map_or(&[][..], |v| v.as_slice());
+            part_surface(model, p.id, elements, &node_index, &positions)
+        })
+        .collect()
+}
+
+fn part_surface(
+    model: &FeModel,
+    part: u64,
+    elements: &[usize],
+    node_index: &HashMap<u64, u32>,
+    positions: &[V3],
+) -> PartSurface {
+    let mut surface = PartSurface {
+        part,
+        ..PartSurface::default()
+    };
+    // Solid faces keyed by their sorted corner set; value: (occurrences, oriented corners).
+    let mut faces: Vec<(u32, Vec<u32>)> = Vec::new();
+    let mut face_slot: HashMap<[u32; 4], usize> = HashMap::new();
+    for e in elements.iter().filter_map(|&i| model.elements.get(i)) {
+        let idx: Option<Vec<u32>> = e
+            .node_ids()
+            .iter()
+            .map(|id| node_index.get(id).copied())
+            .collect();
+        let Some(idx) = idx else { continue };
+        match e.kind {
+            ElementKind::Beam2 => {
+                if let [a, b] = idx[..] {
+                    if a != b {
+                        surface.lines.push([a, b]);
+                    }
+                }
+            }
+            ElementKind::Quad4 | ElementKind::Tri3 => triangulate(&idx, &mut surface.triangles),
+            ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4 => {
+                let oriented: Vec<Vec<u32>> = solid_faces(e.kind)
+                    .iter()
+                    .map(|f| f.iter().filter_map(|&c| idx.get(c).copied()).collect())
+                    .collect();
+                let mut tris = Vec::new();
+                for f in &oriented {
+                    triangulate(f, &mut tris);
+                }
+                let inverted = six_signed_volume(positions, &tris) < 0.0;
+                for mut f in oriented {
+                    if inverted {
+                        f.reverse();
+                    }
+                    let mut key = [u32::MAX; 4];
+                    for (k, &c) in key.iter_mut().zip(&f) {
+                        *k = c;
+                    }
+                    key.sort_unstable();
+                    match face_slot.get(&key) {
+                        Some(&s) => {
+                            if let Some(face) = faces.get_mut(s) {
+                                face.0 += 1;
+                            }
+                        }
+                        None => {
+                            face_slot.insert(key, faces.len());
+                            faces.push((1, f));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for (count, f) in &faces {
+        if *count == 1 {
+            triangulate(f, &mut surface.triangles);
+        }
+    }
+    surface
+}
+
+/// Unit normals at every node: the area-weighted average of the normals of the surface triangles
+/// around it; `[0, 0, 1]` where that is undefined (no triangle, or normals that cancel).
+pub fn node_normals(positions: &[V3], surfaces: &[PartSurface]) -> Vec<[f32; 3]> {
+    let mut acc = vec![[0.0f64; 3]; positions.len()];
+    let at = |i: u32| positions.get(i as usize).copied();
+    for t in surfaces.iter().flat_map(|s| &s.triangles) {
+        let (Some(a), Some(b), Some(c)) = (at(t[0]), at(t[1]), at(t[2])) else {
+            continue;
+        };
+        // |cross| is twice the area, so summing it weights by area.
+        let n = cross(sub(b, a), sub(c, a));
+        if !n.iter().all(|x| x.is_finite()) {
+            continue;
+        }
+        for &i in t {
+            if let Some(s) = acc.get_mut(i as usize) {
+                for k in 0..3 {
+                    s[k] += n[k];
+                }
+            }
+        }
+    }
+    acc.into_iter()
+        .map(|n| {
+            let len = dot(n, n).sqrt();
+            if len.is_finite() && len > 0.0 && (n.iter().all(|x| (x / len).is_finite())) {
+                [
+                    (n[0] / len) as f32,
+                    (n[1] / len) as f32,
+                    (n[2] / len) as f32,
+                ]
+            } else {
+                [0.0, 0.0, 1.0]
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Element, Node, Part};
+
+    fn model(kind: ElementKind, pts: &[V3], order: &[u64]) -> FeModel {
+        let mut nodes = [0u64; 8];
+        nodes[..order.len()].copy_from_slice(order);
+        FeModel {
+            nodes: pts
+                .iter()
+                .enumerate()
+                .map(|(i, &pos)| Node {
+                    id: i as u64 + 1,
+                    pos,
+                })
+                .collect(),
+            elements: vec![Element {
+                id: 1,
+                part: 1,
+                kind,
+                nodes,
+            }],
+            parts: vec![Part {
+                id: 1,
+                ..Part::default()
+            }],
+            ..FeModel::default()
+        }
+    }
+
+    const CUBE: [V3; 8] = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [0.0, 1.0, 1.0],
+    ];
+
+    #[test]
+    fn every_solid_kind_encloses_its_volume_outward() {
+        let cases: [(ElementKind, &[u64], f64); 3] = [
+            (ElementKind::Hex8, &[1, 2, 3, 4, 5, 6, 7, 8], 1.0),
+            (ElementKind::Penta6, &[1, 2, 3, 4, 5, 8], 0.5),
+            (ElementKind::Tet4, &[1, 2, 4, 5], 1.0 / 6.0),
+        ];
+        for (kind, order, volume) in cases {
+            let m = model(kind, &CUBE, order);
+            let s = part_surfaces(&m);
+            let pos = m.positions();
+            let v = six_signed_volume(&pos, &s[0].triangles) / 6.0;
+            assert!((v - volume).abs() < 1e-14, "{kind:?}: {v}");
+        }
+    }
+
+    #[test]
+    fn an_inverted_hex_is_still_drawn_outward() {
+        let m = model(ElementKind::Hex8, &CUBE, &[5, 6, 7, 8, 1, 2, 3, 4]);
+        let s = part_surfaces(&m);
+        assert!((six_signed_volume(&m.positions(), &s[0].triangles) - 6.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn degenerate_hex_drops_repeated_triangles() {
+        // A wedge written as a degenerate hex (n5 n5 n6 n6) keeps only non-degenerate triangles.
+        let m = model(ElementKind::Hex8, &CUBE, &[1, 2, 3, 4, 5, 5, 8, 8]);
+        let s = part_surfaces(&m);
+        assert!(s[0]
+            .triangles
+            .iter()
+            .all(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]));
+        assert!((six_signed_volume(&m.positions(), &s[0].triangles) / 6.0 - 0.5).abs() < 1e-14);
+    }
+
+    #[test]
+    fn normals_are_unit_and_default_to_z() {
+        let mut m = model(ElementKind::Quad4, &CUBE, &[1, 2, 3, 4]);
+        m.nodes.push(Node {
+            id: 99,
+            pos: [f64::NAN, 0.0, 0.0],
+        });
+        let n = node_normals(&m.positions(), &part_surfaces(&m));
+        assert_eq!(n[0], [0.0, 0.0, 1.0]);
+        assert_eq!(n[8], [0.0, 0.0, 1.0]);
+        assert_eq!(n.len(), 9);
+    }
+
+    #[test]
+    fn dangling_nodes_and_unknown_parts_are_skipped() {
+        let mut m = model(ElementKind::Tri3, &CUBE, &[1, 2, 42]);
+        m.elements.push(Element {
+            id: 2,
+            part: 7,
+            kind: ElementKind::Tri3,
+            nodes: [1, 2, 3, 0, 0, 0, 0, 0],
+        });
+        let s = part_surfaces(&m);
+        assert_eq!(s.len(), 1);
+        assert!(s[0].triangles.is_empty());
+    }
+}
