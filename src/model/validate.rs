@@ -260,7 +260,7 @@ pub fn validate(model: &FeModel) -> ValidationReport {
             );
         }
         let ids = e.node_ids();
-        if duplicates(ids.iter().copied()).first().is_some() {
+        if !duplicates(ids.iter().copied()).is_empty() {
             push(
                 FindingKind::RepeatedNode,
                 "element",

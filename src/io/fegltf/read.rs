@@ -88,8 +88,8 @@ pub fn read_glb(bytes: &[u8]) -> Result<FeModel, FeGltfError> {
 }
 
 /// `count` fixed-size records from the bufferView that `obj.key` names (absent when `count` is 0).
-fn records<'d, const N: usize>(
-    doc: &'d Doc,
+fn records<const N: usize>(
+    doc: &Doc,
     obj: &At,
     key: &str,
     count: usize,
