@@ -1,5 +1,8 @@
 //! Subcommands of the `repose` CLI.
 
+mod load;
+
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -13,11 +16,39 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Convert a model: LS-DYNA deck (.k/.key/.dyn) to FE-glTF (.glb) and back, or deck to deck.
+    Convert {
+        /// Input model (.k, .key, .dyn or .glb).
+        input: PathBuf,
+        /// Output file (.glb, .k, .key or .dyn).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Write the whole model as one self-contained deck, even when the input was a deck with includes.
+        #[arg(long)]
+        single: bool,
+        /// Write only a `*NODE` include with the model's node ids.
+        #[arg(long, conflicts_with = "single")]
+        nodes_only: bool,
+    },
+    /// Print counts, parts by kind, bounding box and validation findings of a model.
+    Info {
+        /// Input model (.k, .key, .dyn or .glb).
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Do not read `*INCLUDE` files (report the main file alone).
+        #[arg(long)]
+        no_includes: bool,
+    },
 }
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result = match cli.command {
+        Command::Convert { input, output, single, nodes_only } => load::convert(&input, &output, single, nodes_only),
+        Command::Info { file, json, no_includes } => load::info(&file, json, !no_includes),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -8,7 +8,7 @@ mod topology;
 mod validate;
 
 pub use topology::{Topology, TopologyError};
-pub use validate::{Finding, FindingKind, ValidationReport};
+pub use validate::{measure, Finding, FindingKind, ValidationReport};
 
 use serde::{Deserialize, Serialize};
 
