@@ -22,11 +22,18 @@ pub enum FileKind {
 }
 
 pub fn file_kind(path: &Path) -> Result<FileKind> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "k" | "key" | "dyn" => Ok(FileKind::Keyword),
         "glb" => Ok(FileKind::Glb),
-        _ => bail!("{}: unknown model format (expected .k, .key, .dyn or .glb)", path.display()),
+        _ => bail!(
+            "{}: unknown model format (expected .k, .key, .dyn or .glb)",
+            path.display()
+        ),
     }
 }
 
@@ -40,31 +47,52 @@ pub fn load_with(path: &Path, follow_includes: bool) -> Result<Loaded> {
     match kind {
         FileKind::Keyword => {
             let mut loader = |p: &str| std::fs::read(p).ok();
-            let deck = keyword::read_deck(&path.to_string_lossy(), bytes, &mut loader, &ReadOptions { follow_includes })?;
-            Ok(Loaded { model: deck.model.clone(), warnings: deck.warnings.clone(), deck: Some(deck) })
+            let deck = keyword::read_deck(
+                &path.to_string_lossy(),
+                bytes,
+                &mut loader,
+                &ReadOptions { follow_includes },
+            )?;
+            Ok(Loaded {
+                model: deck.model.clone(),
+                warnings: deck.warnings.clone(),
+                deck: Some(deck),
+            })
         }
         FileKind::Glb => {
-            let model = repose::io::fegltf::read_glb(&bytes).with_context(|| format!("{}", path.display()))?;
-            Ok(Loaded { model, deck: None, warnings: Vec::new() })
+            let model = repose::io::fegltf::read_glb(&bytes)
+                .with_context(|| format!("{}", path.display()))?;
+            Ok(Loaded {
+                model,
+                deck: None,
+                warnings: Vec::new(),
+            })
         }
     }
 }
 
 /// Write `files` (name relative to the output folder, bytes), refusing to overwrite any input file.
 fn write_files(out_dir: &Path, files: &[(PathBuf, Vec<u8>)], inputs: &[PathBuf]) -> Result<()> {
-    let inputs: Vec<PathBuf> = inputs.iter().filter_map(|p| std::fs::canonicalize(p).ok()).collect();
+    let inputs: Vec<PathBuf> = inputs
+        .iter()
+        .filter_map(|p| std::fs::canonicalize(p).ok())
+        .collect();
     for (rel, _) in files {
         let path = out_dir.join(rel);
         if let Ok(c) = std::fs::canonicalize(&path) {
             if inputs.contains(&c) {
-                bail!("{} is one of the input files; write to another folder or name", path.display());
+                bail!(
+                    "{} is one of the input files; write to another folder or name",
+                    path.display()
+                );
             }
         }
     }
     for (rel, bytes) in files {
         let path = out_dir.join(rel);
         if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
         }
         std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -73,7 +101,13 @@ fn write_files(out_dir: &Path, files: &[(PathBuf, Vec<u8>)], inputs: &[PathBuf])
 
 /// Write a model to `output`, choosing the format by extension. A deck read from a keyword file is
 /// written back file by file with only node coordinates changed, unless `single` asks for one file.
-pub fn save(loaded: &Loaded, positions: &[[f64; 3]], output: &Path, single: bool, nodes_only: bool) -> Result<Vec<PathBuf>> {
+pub fn save(
+    loaded: &Loaded,
+    positions: &[[f64; 3]],
+    output: &Path,
+    single: bool,
+    nodes_only: bool,
+) -> Result<Vec<PathBuf>> {
     let out_dir = output.parent().map(Path::to_path_buf).unwrap_or_default();
     let out_name = PathBuf::from(output.file_name().context("the output has no file name")?);
     let inputs: Vec<PathBuf> = loaded
@@ -89,18 +123,28 @@ pub fn save(loaded: &Loaded, positions: &[[f64; 3]], output: &Path, single: bool
             }
             vec![(out_name, repose::io::fegltf::write_glb(&model)?)]
         }
-        FileKind::Keyword if nodes_only => vec![(out_name, keyword::write_node_include(&loaded.model, Some(positions))?)],
+        FileKind::Keyword if nodes_only => vec![(
+            out_name,
+            keyword::write_node_include(&loaded.model, Some(positions))?,
+        )],
         FileKind::Keyword => match (&loaded.deck, single) {
             (Some(deck), false) => {
                 let written = deck.write_with_positions(positions)?;
                 let mut files = Vec::with_capacity(written.len());
                 for (i, (name, bytes)) in written.into_iter().enumerate() {
-                    let rel = if i == 0 { out_name.clone() } else { include_target(&name)? };
+                    let rel = if i == 0 {
+                        out_name.clone()
+                    } else {
+                        include_target(&name)?
+                    };
                     files.push((rel, bytes));
                 }
                 files
             }
-            _ => vec![(out_name, keyword::write_deck(&loaded.model, Some(positions))?)],
+            _ => vec![(
+                out_name,
+                keyword::write_deck(&loaded.model, Some(positions))?,
+            )],
         },
     };
     write_files(&out_dir, &files, &inputs)?;
@@ -111,7 +155,9 @@ pub fn save(loaded: &Loaded, positions: &[[f64; 3]], output: &Path, single: bool
 /// the output folder.
 fn include_target(name: &str) -> Result<PathBuf> {
     let p = PathBuf::from(name);
-    let inside = p.components().all(|c| matches!(c, Component::Normal(_) | Component::CurDir));
+    let inside = p
+        .components()
+        .all(|c| matches!(c, Component::Normal(_) | Component::CurDir));
     if !inside {
         bail!("include '{name}' lies outside the main file's folder; write the deck with --single instead");
     }
@@ -152,9 +198,14 @@ struct Info<'a> {
 pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
     let loaded = load_with(path, follow_includes)?;
     let m = &loaded.model;
-    let elements: BTreeMap<_, _> = ElementKind::ALL.iter().map(|&k| (k.name(), m.count(k))).collect();
-    let parts: BTreeMap<_, _> =
-        PartKind::ALL.iter().map(|&k| (k.name(), m.parts.iter().filter(|p| p.kind == k).count())).collect();
+    let elements: BTreeMap<_, _> = ElementKind::ALL
+        .iter()
+        .map(|&k| (k.name(), m.count(k)))
+        .collect();
+    let parts: BTreeMap<_, _> = PartKind::ALL
+        .iter()
+        .map(|&k| (k.name(), m.parts.iter().filter(|p| p.kind == k).count()))
+        .collect();
     let info = Info {
         file: path.display().to_string(),
         title: m.title.as_deref(),
@@ -167,7 +218,11 @@ pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
         part_sets: m.part_sets.len(),
         verbatim_blocks: m.verbatim.len(),
         bounding_box: m.bounding_box(),
-        files: loaded.deck.as_ref().map(|d| d.files.iter().map(|f| f.path.clone()).collect()).unwrap_or_default(),
+        files: loaded
+            .deck
+            .as_ref()
+            .map(|d| d.files.iter().map(|f| f.path.clone()).collect())
+            .unwrap_or_default(),
         warnings: &loaded.warnings,
         findings: m.validate(),
     };
@@ -180,15 +235,36 @@ pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
         println!("  title      {t}");
     }
     if info.files.len() > 1 {
-        println!("  files      {} ({})", info.files.len(), info.files.join(", "));
+        println!(
+            "  files      {} ({})",
+            info.files.len(),
+            info.files.join(", ")
+        );
     }
     println!("  nodes      {}", info.nodes);
     let total: usize = info.elements.values().sum();
-    let by_kind: Vec<String> = ElementKind::ALL.iter().map(|k| format!("{} {}", k.name(), info.elements[k.name()])).collect();
-    let solids: usize = ElementKind::ALL.iter().filter(|k| k.is_solid()).map(|k| info.elements[k.name()]).sum();
-    let shells: usize = ElementKind::ALL.iter().filter(|k| k.is_shell()).map(|k| info.elements[k.name()]).sum();
-    println!("  elements   {total}: {solids} solids, {shells} shells ({})", by_kind.join(", "));
-    let by_part: Vec<String> = PartKind::ALL.iter().map(|k| format!("{} {}", k.name(), info.parts[k.name()])).collect();
+    let by_kind: Vec<String> = ElementKind::ALL
+        .iter()
+        .map(|k| format!("{} {}", k.name(), info.elements[k.name()]))
+        .collect();
+    let solids: usize = ElementKind::ALL
+        .iter()
+        .filter(|k| k.is_solid())
+        .map(|k| info.elements[k.name()])
+        .sum();
+    let shells: usize = ElementKind::ALL
+        .iter()
+        .filter(|k| k.is_shell())
+        .map(|k| info.elements[k.name()])
+        .sum();
+    println!(
+        "  elements   {total}: {solids} solids, {shells} shells ({})",
+        by_kind.join(", ")
+    );
+    let by_part: Vec<String> = PartKind::ALL
+        .iter()
+        .map(|k| format!("{} {}", k.name(), info.parts[k.name()]))
+        .collect();
     println!("  parts      {} ({})", m.parts.len(), by_part.join(", "));
     println!(
         "  materials  {}, sections {}, node sets {}, part sets {}, other keyword blocks kept {}",

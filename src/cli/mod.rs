@@ -8,7 +8,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "repose", version, about = "Reposition human body finite-element models")]
+#[command(
+    name = "repose",
+    version,
+    about = "Reposition human body finite-element models"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -46,8 +50,17 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Convert { input, output, single, nodes_only } => load::convert(&input, &output, single, nodes_only),
-        Command::Info { file, json, no_includes } => load::info(&file, json, !no_includes),
+        Command::Convert {
+            input,
+            output,
+            single,
+            nodes_only,
+        } => load::convert(&input, &output, single, nodes_only),
+        Command::Info {
+            file,
+            json,
+            no_includes,
+        } => load::info(&file, json, !no_includes),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -60,7 +60,10 @@ impl ElementKind {
     }
 
     pub fn is_solid(self) -> bool {
-        matches!(self, ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4)
+        matches!(
+            self,
+            ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4
+        )
     }
 
     pub fn is_shell(self) -> bool {
@@ -102,7 +105,9 @@ impl Element {
 
 /// What a part is, anatomically. Decks do not say; the keyword reader guesses from the part title and
 /// material (see [`PartKind::guess`]) and FE-glTF stores it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum PartKind {
     Bone,
@@ -114,8 +119,13 @@ pub enum PartKind {
 }
 
 impl PartKind {
-    pub const ALL: [PartKind; 5] =
-        [PartKind::Bone, PartKind::Flesh, PartKind::Skin, PartKind::Ligament, PartKind::Other];
+    pub const ALL: [PartKind; 5] = [
+        PartKind::Bone,
+        PartKind::Flesh,
+        PartKind::Skin,
+        PartKind::Ligament,
+        PartKind::Other,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -137,19 +147,49 @@ impl PartKind {
     pub fn guess(title: &str, material_keyword: Option<&str>) -> PartKind {
         let t = title.to_ascii_lowercase();
         let has = |words: &[&str]| words.iter().any(|w| t.contains(w));
-        if has(&["ligament", "lig_", "_lig", "tendon", "acl", "pcl", "mcl", "lcl"]) {
+        if has(&[
+            "ligament", "lig_", "_lig", "tendon", "acl", "pcl", "mcl", "lcl",
+        ]) {
             PartKind::Ligament
         } else if has(&["skin", "scalp"]) {
             PartKind::Skin
         } else if has(&[
-            "bone", "cortical", "cortex", "trabecular", "cancellous", "femur", "tibia", "fibula",
-            "humerus", "radius", "ulna", "pelvis", "vertebra", "skull", "patella", "rib", "sternum",
-            "scapula", "clavicle", "talus", "calcaneus", "sacrum", "mandible",
+            "bone",
+            "cortical",
+            "cortex",
+            "trabecular",
+            "cancellous",
+            "femur",
+            "tibia",
+            "fibula",
+            "humerus",
+            "radius",
+            "ulna",
+            "pelvis",
+            "vertebra",
+            "skull",
+            "patella",
+            "rib",
+            "sternum",
+            "scapula",
+            "clavicle",
+            "talus",
+            "calcaneus",
+            "sacrum",
+            "mandible",
         ]) {
             PartKind::Bone
-        } else if has(&["flesh", "muscle", "fat", "soft_tissue", "soft tissue", "adipose"]) {
+        } else if has(&[
+            "flesh",
+            "muscle",
+            "fat",
+            "soft_tissue",
+            "soft tissue",
+            "adipose",
+        ]) {
             PartKind::Flesh
-        } else if material_keyword.is_some_and(|m| m.to_ascii_uppercase().starts_with("*MAT_RIGID")) {
+        } else if material_keyword.is_some_and(|m| m.to_ascii_uppercase().starts_with("*MAT_RIGID"))
+        {
             PartKind::Bone
         } else {
             PartKind::Other
@@ -259,7 +299,11 @@ impl FeModel {
 
     /// Axis-aligned bounding box of the finite node positions, or `None` without any.
     pub fn bounding_box(&self) -> Option<([f64; 3], [f64; 3])> {
-        let mut it = self.nodes.iter().map(|n| n.pos).filter(|p| p.iter().all(|c| c.is_finite()));
+        let mut it = self
+            .nodes
+            .iter()
+            .map(|n| n.pos)
+            .filter(|p| p.iter().all(|c| c.is_finite()));
         let first = it.next()?;
         Some(it.fold((first, first), |(mut lo, mut hi), p| {
             for a in 0..3 {

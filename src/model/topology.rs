@@ -25,7 +25,9 @@ pub struct Topology {
 impl Topology {
     pub fn new(model: &FeModel) -> Result<Self, TopologyError> {
         if model.nodes.len() >= u32::MAX as usize {
-            return Err(TopologyError::TooManyNodes { count: model.nodes.len() });
+            return Err(TopologyError::TooManyNodes {
+                count: model.nodes.len(),
+            });
         }
         let mut node_index = HashMap::with_capacity(model.nodes.len());
         for (i, n) in model.nodes.iter().enumerate() {
@@ -37,13 +39,17 @@ impl Topology {
         for e in &model.elements {
             let mut idx = [u32::MAX; 8];
             for (slot, &nid) in idx.iter_mut().zip(e.node_ids()) {
-                *slot = *node_index
-                    .get(&nid)
-                    .ok_or(TopologyError::DanglingNode { element: e.id, node: nid })?;
+                *slot = *node_index.get(&nid).ok_or(TopologyError::DanglingNode {
+                    element: e.id,
+                    node: nid,
+                })?;
             }
             element_nodes.push(idx);
         }
-        Ok(Topology { node_index, element_nodes })
+        Ok(Topology {
+            node_index,
+            element_nodes,
+        })
     }
 
     /// The node indices of element `i` (its geometric nodes only).

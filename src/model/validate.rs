@@ -66,7 +66,11 @@ fn sub(a: V3, b: V3) -> V3 {
 }
 
 fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn dot(a: V3, b: V3) -> f64 {
@@ -80,10 +84,21 @@ fn norm(a: V3) -> f64 {
 /// Faces of each solid kind as corner lists (local indices), outward for a positive element.
 fn solid_faces(kind: ElementKind) -> &'static [&'static [usize]] {
     match kind {
-        ElementKind::Hex8 => {
-            &[&[0, 3, 2, 1], &[4, 5, 6, 7], &[0, 1, 5, 4], &[1, 2, 6, 5], &[2, 3, 7, 6], &[3, 0, 4, 7]]
-        }
-        ElementKind::Penta6 => &[&[0, 3, 2, 1], &[0, 1, 4], &[3, 5, 2], &[1, 2, 5, 4], &[0, 4, 5, 3]],
+        ElementKind::Hex8 => &[
+            &[0, 3, 2, 1],
+            &[4, 5, 6, 7],
+            &[0, 1, 5, 4],
+            &[1, 2, 6, 5],
+            &[2, 3, 7, 6],
+            &[3, 0, 4, 7],
+        ],
+        ElementKind::Penta6 => &[
+            &[0, 3, 2, 1],
+            &[0, 1, 4],
+            &[3, 5, 2],
+            &[1, 2, 5, 4],
+            &[0, 4, 5, 3],
+        ],
         ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]],
         _ => &[],
     }
@@ -130,28 +145,70 @@ fn longest_edge(p: &[V3]) -> f64 {
 /// Validate a model and collect every finding.
 pub fn validate(model: &FeModel) -> ValidationReport {
     let mut f = Vec::new();
-    let mut push = |kind, entity, id, message: String| f.push(Finding { kind, entity, id, message });
+    let mut push = |kind, entity, id, message: String| {
+        f.push(Finding {
+            kind,
+            entity,
+            id,
+            message,
+        })
+    };
 
     for id in duplicates(model.nodes.iter().map(|n| n.id)) {
-        push(FindingKind::DuplicateNodeId, "node", id, format!("node id {id} is defined more than once"));
+        push(
+            FindingKind::DuplicateNodeId,
+            "node",
+            id,
+            format!("node id {id} is defined more than once"),
+        );
     }
     for id in duplicates(model.elements.iter().map(|e| e.id)) {
-        push(FindingKind::DuplicateElementId, "element", id, format!("element id {id} is defined more than once"));
+        push(
+            FindingKind::DuplicateElementId,
+            "element",
+            id,
+            format!("element id {id} is defined more than once"),
+        );
     }
     for id in duplicates(model.parts.iter().map(|p| p.id)) {
-        push(FindingKind::DuplicatePartId, "part", id, format!("part id {id} is defined more than once"));
+        push(
+            FindingKind::DuplicatePartId,
+            "part",
+            id,
+            format!("part id {id} is defined more than once"),
+        );
     }
     for id in duplicates(model.materials.iter().map(|m| m.id)) {
-        push(FindingKind::DuplicateMaterialId, "material", id, format!("material id {id} is defined more than once"));
+        push(
+            FindingKind::DuplicateMaterialId,
+            "material",
+            id,
+            format!("material id {id} is defined more than once"),
+        );
     }
     for id in duplicates(model.sections.iter().map(|s| s.id)) {
-        push(FindingKind::DuplicateSectionId, "section", id, format!("section id {id} is defined more than once"));
+        push(
+            FindingKind::DuplicateSectionId,
+            "section",
+            id,
+            format!("section id {id} is defined more than once"),
+        );
     }
     for id in duplicates(model.node_sets.iter().map(|s| s.id)) {
-        push(FindingKind::DuplicateSetId, "node_set", id, format!("node set id {id} is defined more than once"));
+        push(
+            FindingKind::DuplicateSetId,
+            "node_set",
+            id,
+            format!("node set id {id} is defined more than once"),
+        );
     }
     for id in duplicates(model.part_sets.iter().map(|s| s.id)) {
-        push(FindingKind::DuplicateSetId, "part_set", id, format!("part set id {id} is defined more than once"));
+        push(
+            FindingKind::DuplicateSetId,
+            "part_set",
+            id,
+            format!("part set id {id} is defined more than once"),
+        );
     }
     for n in &model.nodes {
         if !n.pos.iter().all(|c| c.is_finite()) {
@@ -168,7 +225,12 @@ pub fn validate(model: &FeModel) -> ValidationReport {
     let parts: HashSet<u64> = model.parts.iter().map(|p| p.id).collect();
     for e in &model.elements {
         if !parts.contains(&e.part) {
-            push(FindingKind::DanglingPart, "element", e.id, format!("element {} refers to undefined part {}", e.id, e.part));
+            push(
+                FindingKind::DanglingPart,
+                "element",
+                e.id,
+                format!("element {} refers to undefined part {}", e.id, e.part),
+            );
         }
         let mut pts = Vec::with_capacity(8);
         let mut complete = true;
@@ -177,7 +239,12 @@ pub fn validate(model: &FeModel) -> ValidationReport {
                 Some(&p) => pts.push(p),
                 None => {
                     complete = false;
-                    push(FindingKind::DanglingNode, "element", e.id, format!("element {} refers to undefined node {nid}", e.id));
+                    push(
+                        FindingKind::DanglingNode,
+                        "element",
+                        e.id,
+                        format!("element {} refers to undefined node {nid}", e.id),
+                    );
                 }
             }
         }
@@ -186,11 +253,14 @@ pub fn validate(model: &FeModel) -> ValidationReport {
                 FindingKind::DanglingNode,
                 "element",
                 e.id,
-                format!("beam {} refers to undefined orientation node {}", e.id, e.nodes[2]),
+                format!(
+                    "beam {} refers to undefined orientation node {}",
+                    e.id, e.nodes[2]
+                ),
             );
         }
         let ids = e.node_ids();
-        if duplicates(ids.iter().copied()).first().is_some() {
+        if !duplicates(ids.iter().copied()).is_empty() {
             push(
                 FindingKind::RepeatedNode,
                 "element",
@@ -202,10 +272,21 @@ pub fn validate(model: &FeModel) -> ValidationReport {
         if complete && pts.iter().all(|p| p.iter().all(|c| c.is_finite())) {
             let m = measure(e.kind, &pts);
             let l = longest_edge(&pts);
-            let dim = if e.kind.is_solid() { 3 } else if e.kind.is_shell() { 2 } else { 1 };
+            let dim = if e.kind.is_solid() {
+                3
+            } else if e.kind.is_shell() {
+                2
+            } else {
+                1
+            };
             if m.abs() <= 1e-12 * l.powi(dim) || l == 0.0 {
                 let what = ["length", "area", "volume"][dim as usize - 1];
-                push(FindingKind::ZeroVolume, "element", e.id, format!("{} {} has zero {what}", e.kind.name(), e.id));
+                push(
+                    FindingKind::ZeroVolume,
+                    "element",
+                    e.id,
+                    format!("{} {} has zero {what}", e.kind.name(), e.id),
+                );
             }
         }
     }
@@ -214,23 +295,43 @@ pub fn validate(model: &FeModel) -> ValidationReport {
     let sections: HashSet<u64> = model.sections.iter().map(|s| s.id).collect();
     for p in &model.parts {
         if p.material != 0 && !materials.contains(&p.material) {
-            push(FindingKind::DanglingMaterial, "part", p.id, format!("part {} refers to undefined material {}", p.id, p.material));
+            push(
+                FindingKind::DanglingMaterial,
+                "part",
+                p.id,
+                format!("part {} refers to undefined material {}", p.id, p.material),
+            );
         }
         if p.section != 0 && !sections.contains(&p.section) {
-            push(FindingKind::DanglingSection, "part", p.id, format!("part {} refers to undefined section {}", p.id, p.section));
+            push(
+                FindingKind::DanglingSection,
+                "part",
+                p.id,
+                format!("part {} refers to undefined section {}", p.id, p.section),
+            );
         }
     }
     for s in &model.node_sets {
         for &n in &s.nodes {
             if !pos.contains_key(&n) {
-                push(FindingKind::DanglingSetMember, "node_set", s.id, format!("node set {} lists undefined node {n}", s.id));
+                push(
+                    FindingKind::DanglingSetMember,
+                    "node_set",
+                    s.id,
+                    format!("node set {} lists undefined node {n}", s.id),
+                );
             }
         }
     }
     for s in &model.part_sets {
         for &p in &s.parts {
             if !parts.contains(&p) {
-                push(FindingKind::DanglingSetMember, "part_set", s.id, format!("part set {} lists undefined part {p}", s.id));
+                push(
+                    FindingKind::DanglingSetMember,
+                    "part_set",
+                    s.id,
+                    format!("part set {} lists undefined part {p}", s.id),
+                );
             }
         }
     }
@@ -267,7 +368,11 @@ mod tests {
         let wedge = [CUBE[0], CUBE[1], CUBE[2], CUBE[3], CUBE[4], CUBE[7]];
         // This wedge is the half cube whose top edge runs along y at x = 0 ... compute: quad base 1x1,
         // ridge from (0,0,1) to (0,1,1): volume 1/2.
-        assert!((measure(ElementKind::Penta6, &wedge) - 0.5).abs() < 1e-14, "{}", measure(ElementKind::Penta6, &wedge));
+        assert!(
+            (measure(ElementKind::Penta6, &wedge) - 0.5).abs() < 1e-14,
+            "{}",
+            measure(ElementKind::Penta6, &wedge)
+        );
         let tet = [CUBE[0], CUBE[1], CUBE[3], CUBE[4]];
         assert!((measure(ElementKind::Tet4, &tet) - 1.0 / 6.0).abs() < 1e-14);
         let mut inverted = CUBE;

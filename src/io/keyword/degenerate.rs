@@ -4,19 +4,38 @@
 use crate::model::ElementKind;
 
 /// Corner coordinates of the unit hex in LS-DYNA order (n1..n8).
-const CORNERS: [[i8; 3]; 8] =
-    [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]];
+const CORNERS: [[i8; 3]; 8] = [
+    [0, 0, 0],
+    [1, 0, 0],
+    [1, 1, 0],
+    [0, 1, 0],
+    [0, 0, 1],
+    [1, 0, 1],
+    [1, 1, 1],
+    [0, 1, 1],
+];
 
 /// The 24 proper rotations of the cube as permutations of its corners: `perm[i]` is the corner that
 /// corner `i` moves to.
 fn rotations() -> Vec<[usize; 8]> {
     let mut out = Vec::with_capacity(24);
-    let axes = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let axes = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
     for axis in axes {
         for signs in 0..8u8 {
             let s = [signs & 1 != 0, signs & 2 != 0, signs & 4 != 0];
             // det = parity(axis) * product of signs; keep det = +1.
-            let parity = if matches!(axis, [0, 1, 2] | [1, 2, 0] | [2, 0, 1]) { 1 } else { -1 };
+            let parity = if matches!(axis, [0, 1, 2] | [1, 2, 0] | [2, 0, 1]) {
+                1
+            } else {
+                -1
+            };
             let sign_det = s.iter().fold(1, |d, &neg| if neg { -d } else { d });
             if parity * sign_det != 1 {
                 continue;
@@ -65,7 +84,10 @@ pub fn classify_solid(n: [u64; 8]) -> (ElementKind, [u64; 8]) {
                     (0..6).all(|i| (i + 1..6).all(|j| six[i] != six[j]))
                 };
                 if top_collapsed && rest_distinct {
-                    return (ElementKind::Penta6, [h[0], h[1], h[2], h[3], h[4], h[6], 0, 0]);
+                    return (
+                        ElementKind::Penta6,
+                        [h[0], h[1], h[2], h[3], h[4], h[6], 0, 0],
+                    );
                 }
             }
             (ElementKind::Hex8, n)
@@ -102,11 +124,23 @@ mod tests {
             classify_solid([1051, 71, 1109, 1108, 70, 70, 1110, 1110]),
             (ElementKind::Penta6, [1051, 71, 1109, 1108, 70, 1110, 0, 0])
         );
-        assert_eq!(classify_solid([1, 2, 3, 4, 4, 4, 4, 4]), (ElementKind::Tet4, [1, 2, 3, 4, 0, 0, 0, 0]));
-        assert_eq!(classify_solid([1, 2, 3, 3, 4, 4, 4, 4]), (ElementKind::Tet4, [1, 2, 3, 4, 0, 0, 0, 0]));
-        assert_eq!(classify_solid([1, 2, 3, 4, 5, 6, 7, 8]).0, ElementKind::Hex8);
+        assert_eq!(
+            classify_solid([1, 2, 3, 4, 4, 4, 4, 4]),
+            (ElementKind::Tet4, [1, 2, 3, 4, 0, 0, 0, 0])
+        );
+        assert_eq!(
+            classify_solid([1, 2, 3, 3, 4, 4, 4, 4]),
+            (ElementKind::Tet4, [1, 2, 3, 4, 0, 0, 0, 0])
+        );
+        assert_eq!(
+            classify_solid([1, 2, 3, 4, 5, 6, 7, 8]).0,
+            ElementKind::Hex8
+        );
         // pyramid: stays a hex (repeated nodes are reported by validation)
-        assert_eq!(classify_solid([1, 2, 3, 4, 5, 5, 5, 5]).0, ElementKind::Hex8);
+        assert_eq!(
+            classify_solid([1, 2, 3, 4, 5, 5, 5, 5]).0,
+            ElementKind::Hex8
+        );
     }
 
     #[test]

@@ -7,7 +7,11 @@ use super::fields::{parse_real, Params};
 /// unknown parameter or function.
 pub fn evaluate(src: &str, params: &Params) -> Option<f64> {
     let tokens: Vec<char> = src.chars().filter(|c| !c.is_whitespace()).collect();
-    let mut p = Parser { t: &tokens, i: 0, params };
+    let mut p = Parser {
+        t: &tokens,
+        i: 0,
+        params,
+    };
     let v = p.sum()?;
     (p.i == tokens.len() && v.is_finite()).then_some(v)
 }
@@ -61,10 +65,12 @@ impl Parser<'_> {
 
     fn power(&mut self) -> Option<f64> {
         let base = self.unary()?;
-        if self.eat('^') || (self.peek() == Some('*') && self.t.get(self.i + 1) == Some(&'*') && {
-            self.i += 2;
-            true
-        }) {
+        if self.eat('^')
+            || (self.peek() == Some('*') && self.t.get(self.i + 1) == Some(&'*') && {
+                self.i += 2;
+                true
+            })
+        {
             return Some(base.powf(self.power()?));
         }
         Some(base)
@@ -89,8 +95,10 @@ impl Parser<'_> {
         let c = self.peek()?;
         if c.is_ascii_digit() || c == '.' {
             while let Some(c) = self.peek() {
-                let exp_sign = (c == '+' || c == '-') && matches!(self.t.get(self.i - 1), Some('e' | 'E' | 'd' | 'D'));
-                if c.is_ascii_digit() || c == '.' || matches!(c, 'e' | 'E' | 'd' | 'D') || exp_sign {
+                let exp_sign = (c == '+' || c == '-')
+                    && matches!(self.t.get(self.i - 1), Some('e' | 'E' | 'd' | 'D'));
+                if c.is_ascii_digit() || c == '.' || matches!(c, 'e' | 'E' | 'd' | 'D') || exp_sign
+                {
                     self.i += 1;
                 } else {
                     break;

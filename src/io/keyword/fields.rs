@@ -60,7 +60,10 @@ impl<'a> Card<'a> {
     /// line has any. Fields past the end of the line are blank.
     pub fn new(line: &'a str, widths: &[usize]) -> Card<'a> {
         if line.contains(',') {
-            return Card { fields: line.split(',').map(str::trim).collect(), columns: None };
+            return Card {
+                fields: line.split(',').map(str::trim).collect(),
+                columns: None,
+            };
         }
         let mut fields = Vec::with_capacity(widths.len());
         let mut columns = Vec::with_capacity(widths.len());
@@ -68,10 +71,17 @@ impl<'a> Card<'a> {
         for &w in widths {
             columns.push(start);
             let end = (start + w).min(line.len());
-            fields.push(if start < line.len() { line.get(start..end).unwrap_or("").trim() } else { "" });
+            fields.push(if start < line.len() {
+                line.get(start..end).unwrap_or("").trim()
+            } else {
+                ""
+            });
             start += w;
         }
-        Card { fields, columns: Some(columns) }
+        Card {
+            fields,
+            columns: Some(columns),
+        }
     }
 
     /// Cut a line into `count` fields of width `w`.
@@ -116,7 +126,9 @@ impl<'a> Card<'a> {
         if let Some(v) = params.lookup(s)? {
             return Ok(Some(v.round() as i64));
         }
-        parse_int(s).map(Some).ok_or_else(|| FieldProblem::NotInteger(s.to_string()))
+        parse_int(s)
+            .map(Some)
+            .ok_or_else(|| FieldProblem::NotInteger(s.to_string()))
     }
 
     pub fn real(&self, i: usize, params: &Params) -> Result<Option<f64>, FieldProblem> {
@@ -127,7 +139,9 @@ impl<'a> Card<'a> {
         if let Some(v) = params.lookup(s)? {
             return Ok(Some(v));
         }
-        parse_real(s).map(Some).ok_or_else(|| FieldProblem::NotNumber(s.to_string()))
+        parse_real(s)
+            .map(Some)
+            .ok_or_else(|| FieldProblem::NotNumber(s.to_string()))
     }
 }
 
@@ -145,7 +159,8 @@ pub fn parse_int(s: &str) -> Option<i64> {
 /// a letter, `1.5-3` = 1.5e-3.
 pub fn parse_real(s: &str) -> Option<f64> {
     if let Ok(v) = s.parse::<f64>() {
-        return (!s.eq_ignore_ascii_case("nan") && !s.to_ascii_lowercase().contains("inf")).then_some(v);
+        return (!s.eq_ignore_ascii_case("nan") && !s.to_ascii_lowercase().contains("inf"))
+            .then_some(v);
     }
     let t = s.replace(['d', 'D'], "e");
     if let Ok(v) = t.parse::<f64>() {
@@ -153,8 +168,9 @@ pub fn parse_real(s: &str) -> Option<f64> {
     }
     // A sign after a digit (not at the start, not after an exponent letter) starts an exponent.
     let b = t.as_bytes();
-    let k = (1..b.len())
-        .find(|&k| matches!(b[k], b'+' | b'-') && (b[k - 1].is_ascii_digit() || b[k - 1] == b'.'))?;
+    let k = (1..b.len()).find(|&k| {
+        matches!(b[k], b'+' | b'-') && (b[k - 1].is_ascii_digit() || b[k - 1] == b'.')
+    })?;
     let mut u = String::with_capacity(t.len() + 1);
     u.push_str(t.get(..k)?);
     u.push('e');
@@ -176,7 +192,8 @@ impl Params {
     }
 
     pub fn set_unresolved(&mut self, name: &str, expr: &str) {
-        self.unresolved.insert(name.to_ascii_uppercase(), expr.to_string());
+        self.unresolved
+            .insert(name.to_ascii_uppercase(), expr.to_string());
     }
 
     /// `Ok(None)` when `s` is not a parameter reference.
@@ -200,7 +217,11 @@ impl Params {
 /// reads back as close to `v` as the width allows (exactly when the shortest round-trip form fits).
 pub fn format_real(v: f64, w: usize) -> String {
     let shortest = format!("{v:?}");
-    let shortest = if shortest.contains(['.', 'e', 'E']) { shortest } else { format!("{shortest}.") };
+    let shortest = if shortest.contains(['.', 'e', 'E']) {
+        shortest
+    } else {
+        format!("{shortest}.")
+    };
     if shortest.len() <= w {
         return format!("{shortest:>w$}");
     }
@@ -261,17 +282,33 @@ mod tests {
         let c = Card::new("&TX_DENS,-&tx_dens,&NOPE", &[10]);
         assert_eq!(c.real(0, &p), Ok(Some(1.0e-6)));
         assert_eq!(c.real(1, &p), Ok(Some(-1.0e-6)));
-        assert_eq!(c.real(2, &p), Err(FieldProblem::UnknownParameter("NOPE".into())));
+        assert_eq!(
+            c.real(2, &p),
+            Err(FieldProblem::UnknownParameter("NOPE".into()))
+        );
     }
 
     #[test]
     fn reals_fit_their_width_and_read_back() {
-        for &v in &[0.0, 1.0, -1.0, 81.375626, -1234.567890123456, 1.0e-9, 6.02e23, -3.3e-300, 1.0 / 3.0] {
+        for &v in &[
+            0.0,
+            1.0,
+            -1.0,
+            81.375626,
+            -1234.567890123456,
+            1.0e-9,
+            6.02e23,
+            -3.3e-300,
+            1.0 / 3.0,
+        ] {
             for w in [16, 20] {
                 let s = format_real(v, w);
                 assert_eq!(s.len(), w, "{s:?}");
                 let back = parse_real(s.trim()).expect("parses");
-                assert!((back - v).abs() <= 1e-9 * v.abs().max(1e-3), "{v} -> {s:?} -> {back}");
+                assert!(
+                    (back - v).abs() <= 1e-9 * v.abs().max(1e-3),
+                    "{v} -> {s:?} -> {back}"
+                );
             }
         }
     }

@@ -23,13 +23,32 @@ pub struct KeywordError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KeywordErrorKind {
     #[error("{keyword} {field} ({place}): '{text}' is not an integer")]
-    NotInteger { keyword: String, field: &'static str, place: String, text: String },
+    NotInteger {
+        keyword: String,
+        field: &'static str,
+        place: String,
+        text: String,
+    },
     #[error("{keyword} {field} ({place}): '{text}' is not a number")]
-    NotNumber { keyword: String, field: &'static str, place: String, text: String },
+    NotNumber {
+        keyword: String,
+        field: &'static str,
+        place: String,
+        text: String,
+    },
     #[error("{keyword} {field} ({place}): parameter &{name} is not defined")]
-    UnknownParameter { keyword: String, field: &'static str, place: String, name: String },
+    UnknownParameter {
+        keyword: String,
+        field: &'static str,
+        place: String,
+        name: String,
+    },
     #[error("{keyword} {field} ({place}) is missing")]
-    Missing { keyword: String, field: &'static str, place: String },
+    Missing {
+        keyword: String,
+        field: &'static str,
+        place: String,
+    },
     #[error("{keyword}: {what}")]
     Unsupported { keyword: String, what: String },
     #[error("{keyword}: the card ends early ({what})")]

@@ -32,7 +32,9 @@ pub struct ReadOptions {
 
 impl Default for ReadOptions {
     fn default() -> Self {
-        ReadOptions { follow_includes: true }
+        ReadOptions {
+            follow_includes: true,
+        }
     }
 }
 
@@ -102,12 +104,20 @@ pub fn read_deck(
     };
     r.read_file(name, path, bytes)?;
     let mut model = r.model;
-    let mat_keyword: HashMap<u64, String> =
-        model.materials.iter().map(|m| (m.id, m.keyword.clone())).collect();
+    let mat_keyword: HashMap<u64, String> = model
+        .materials
+        .iter()
+        .map(|m| (m.id, m.keyword.clone()))
+        .collect();
     for p in &mut model.parts {
         p.kind = PartKind::guess(&p.title, mat_keyword.get(&p.material).map(String::as_str));
     }
-    Ok(Deck { model, files: r.files, warnings: r.warnings, node_lines: r.node_lines })
+    Ok(Deck {
+        model,
+        files: r.files,
+        warnings: r.warnings,
+        node_lines: r.node_lines,
+    })
 }
 
 /// Read a deck and keep only its model.
@@ -159,12 +169,20 @@ fn split_lines(text: &str) -> Vec<Line<'_>> {
     let bytes = text.as_bytes();
     let mut no = 1;
     while start < bytes.len() {
-        let nl = bytes[start..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |p| start + p);
+        let nl = bytes[start..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |p| start + p);
         let mut end = nl;
         if end > start && bytes[end - 1] == b'\r' {
             end -= 1;
         }
-        out.push(Line { no, text: text.get(start..end).unwrap_or(""), start, end });
+        out.push(Line {
+            no,
+            text: text.get(start..end).unwrap_or(""),
+            start,
+            end,
+        });
         no += 1;
         start = nl + 1;
     }
@@ -174,12 +192,21 @@ fn split_lines(text: &str) -> Vec<Line<'_>> {
 impl Block<'_> {
     /// The data lines that are not blank (blank cards carry nothing in node, element and set lists).
     fn cards(&self) -> Vec<Line<'_>> {
-        self.data.iter().filter(|l| !l.text.trim().is_empty()).copied().collect()
+        self.data
+            .iter()
+            .filter(|l| !l.text.trim().is_empty())
+            .copied()
+            .collect()
     }
 }
 
 impl<'l> Reader<'l> {
-    fn read_file(&mut self, name: String, path: String, bytes: Vec<u8>) -> Result<(), KeywordError> {
+    fn read_file(
+        &mut self,
+        name: String,
+        path: String,
+        bytes: Vec<u8>,
+    ) -> Result<(), KeywordError> {
         if self.stack.contains(&path) {
             return Err(KeywordError {
                 file: self.stack.last().cloned().unwrap_or_default(),
@@ -192,9 +219,16 @@ impl<'l> Reader<'l> {
         // byte-exact in `DeckFile::bytes`. Byte offsets must match, so decode per byte.
         let text: String = match std::str::from_utf8(&bytes) {
             Ok(s) => s.to_string(),
-            Err(_) => bytes.iter().map(|&b| if b.is_ascii() { b as char } else { '?' }).collect(),
+            Err(_) => bytes
+                .iter()
+                .map(|&b| if b.is_ascii() { b as char } else { '?' })
+                .collect(),
         };
-        self.files.push(DeckFile { name, path: path.clone(), bytes });
+        self.files.push(DeckFile {
+            name,
+            path: path.clone(),
+            bytes,
+        });
         self.stack.push(path.clone());
         let lines = split_lines(&text);
         let mut blocks: Vec<Block> = Vec::new();
@@ -210,6 +244,15 @@ impl<'l> Reader<'l> {
                     .next()
                     .unwrap_or("")
                     .to_ascii_uppercase();
+                // The format mark may follow the name directly (`*NODE+`) or after a space (`*NODE %`).
+                let mark = rest
+                    .split_whitespace()
+                    .nth(1)
+                    .filter(|m| matches!(*m, "+" | "-" | "%"));
+                let head = match mark {
+                    Some(m) => format!("{head}{m}"),
+                    None => head,
+                };
                 let (head, format) = if let Some(h) = head.strip_suffix('+') {
                     (h.to_string(), Format::Long)
                 } else if let Some(h) = head.strip_suffix('-') {
@@ -233,7 +276,13 @@ impl<'l> Reader<'l> {
                 if keyword == "*END" {
                     ended = true;
                 }
-                blocks.push(Block { keyword, line: line.no, format, data: Vec::new(), text: t.to_string() });
+                blocks.push(Block {
+                    keyword,
+                    line: line.no,
+                    format,
+                    data: Vec::new(),
+                    text: t.to_string(),
+                });
             } else if let Some(b) = blocks.last_mut() {
                 if !t.starts_with('$') {
                     b.data.push(*line);
@@ -243,7 +292,10 @@ impl<'l> Reader<'l> {
         // Block text: the keyword line through the last data line, comments in between included.
         for b in &mut blocks {
             if let (Some(first), Some(last)) = (lines.get(b.line - 1), b.data.last()) {
-                b.text = text.get(first.start..last.end).unwrap_or("").replace("\r\n", "\n");
+                b.text = text
+                    .get(first.start..last.end)
+                    .unwrap_or("")
+                    .replace("\r\n", "\n");
             }
         }
         let file = self.files[index].name.clone();
@@ -255,15 +307,26 @@ impl<'l> Reader<'l> {
     }
 
     fn err(file: &str, line: usize, kind: KeywordErrorKind) -> KeywordError {
-        KeywordError { file: file.to_string(), line, kind }
+        KeywordError {
+            file: file.to_string(),
+            line,
+            kind,
+        }
     }
 
     fn warn(&mut self, file: &str, line: usize, message: String) {
-        self.warnings.push(Warning { file: file.to_string(), line, message });
+        self.warnings.push(Warning {
+            file: file.to_string(),
+            line,
+            message,
+        });
     }
 
     fn verbatim(&mut self, b: &Block) {
-        self.model.verbatim.push(VerbatimBlock { keyword: b.keyword.clone(), text: b.text.clone() });
+        self.model.verbatim.push(VerbatimBlock {
+            keyword: b.keyword.clone(),
+            text: b.text.clone(),
+        });
     }
 
     fn block(&mut self, fi: usize, file: &str, b: &Block) -> Result<(), KeywordError> {
@@ -278,7 +341,8 @@ impl<'l> Reader<'l> {
                 for l in &b.data {
                     let p = l.text.trim().replace('\\', "/");
                     if !p.is_empty() {
-                        self.include_paths.push(if p.ends_with('/') { p } else { format!("{p}/") });
+                        self.include_paths
+                            .push(if p.ends_with('/') { p } else { format!("{p}/") });
                     }
                 }
                 if !self.options.follow_includes {
@@ -312,7 +376,11 @@ impl<'l> Reader<'l> {
                     match super::expr::evaluate(expr, &self.params) {
                         Some(v) => self.params.set(name, v),
                         None => {
-                            self.warn(file, l.no, format!("parameter {name} = {expr}: cannot evaluate"));
+                            self.warn(
+                                file,
+                                l.no,
+                                format!("parameter {name} = {expr}: cannot evaluate"),
+                            );
                             self.params.set_unresolved(name, expr);
                         }
                     }
@@ -322,7 +390,11 @@ impl<'l> Reader<'l> {
             }
             "*PART" => self.parts(file, b),
             _ if kw.starts_with("*INCLUDE") => {
-                self.warn(file, b.line, format!("{kw} is not followed; its contents are not in the model"));
+                self.warn(
+                    file,
+                    b.line,
+                    format!("{kw} is not followed; its contents are not in the model"),
+                );
                 self.verbatim(b);
                 Ok(())
             }
@@ -338,17 +410,31 @@ impl<'l> Reader<'l> {
             _ if is_material(kw) => self.material(file, b),
             "*SET_NODE" | "*SET_NODE_LIST" | "*SET_NODE_TITLE" | "*SET_NODE_LIST_TITLE" => {
                 let (id, title, attributes, nodes) = self.set(file, b)?;
-                self.model.node_sets.push(NodeSet { id, title, attributes, nodes });
+                self.model.node_sets.push(NodeSet {
+                    id,
+                    title,
+                    attributes,
+                    nodes,
+                });
                 Ok(())
             }
             "*SET_PART" | "*SET_PART_LIST" | "*SET_PART_TITLE" | "*SET_PART_LIST_TITLE" => {
                 let (id, title, attributes, parts) = self.set(file, b)?;
-                self.model.part_sets.push(PartSet { id, title, attributes, parts });
+                self.model.part_sets.push(PartSet {
+                    id,
+                    title,
+                    attributes,
+                    parts,
+                });
                 Ok(())
             }
             _ => {
                 if kw.starts_with("*PART") {
-                    self.warn(file, b.line, format!("{kw} is kept verbatim; its parts are not in the model"));
+                    self.warn(
+                        file,
+                        b.line,
+                        format!("{kw} is kept verbatim; its parts are not in the model"),
+                    );
                 }
                 self.verbatim(b);
                 Ok(())
@@ -366,7 +452,11 @@ impl<'l> Reader<'l> {
             tried.push(format!("{}{name}", self.main_dir));
             for p in &self.include_paths {
                 let p_abs = p.starts_with('/') || p.get(1..2) == Some(":");
-                tried.push(if p_abs { format!("{p}{name}") } else { format!("{}{p}{name}", self.main_dir) });
+                tried.push(if p_abs {
+                    format!("{p}{name}")
+                } else {
+                    format!("{}{p}{name}", self.main_dir)
+                });
             }
         }
         let mut seen = std::collections::HashSet::new();
@@ -376,7 +466,11 @@ impl<'l> Reader<'l> {
                 return self.read_file(name.clone(), candidate.clone(), bytes);
             }
         }
-        Err(Self::err(file, line, KeywordErrorKind::IncludeNotFound { name, tried }))
+        Err(Self::err(
+            file,
+            line,
+            KeywordErrorKind::IncludeNotFound { name, tried },
+        ))
     }
 
     fn parameters(&mut self, file: &str, b: &Block) -> Result<(), KeywordError> {
@@ -417,7 +511,13 @@ impl<'l> Reader<'l> {
         let widths = [iw, cw, cw, cw, iw, iw];
         for l in &b.cards() {
             let card = Card::new(l.text, &widths);
-            let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: cw };
+            let f = Field {
+                file,
+                line: l.no,
+                keyword: &b.keyword,
+                card: &card,
+                width: cw,
+            };
             let id = f.id(0, "NID", &self.params)?;
             let mut pos = [0.0; 3];
             for (a, name) in ["X", "Y", "Z"].into_iter().enumerate() {
@@ -467,7 +567,11 @@ impl<'l> Reader<'l> {
         self.warn(
             file,
             b.line,
-            format!("{} is not modelled; its {} cards are kept verbatim", b.keyword, b.data.len()),
+            format!(
+                "{} is not modelled; its {} cards are kept verbatim",
+                b.keyword,
+                b.data.len()
+            ),
         );
         self.verbatim(b);
         Ok(())
@@ -484,7 +588,13 @@ impl<'l> Reader<'l> {
         while i < data.len() {
             let l = data[i];
             let card = Card::uniform(l.text, w, 10);
-            let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: w };
+            let f = Field {
+                file,
+                line: l.no,
+                keyword: &b.keyword,
+                card: &card,
+                width: w,
+            };
             let id = f.id(0, "EID", &self.params)?;
             let part = f.id(1, "PID", &self.params)?;
             // Two-card form: EID PID on the first card, N1..N10 on the second.
@@ -504,7 +614,13 @@ impl<'l> Reader<'l> {
             } else {
                 (card, l.no, 2)
             };
-            let f = Field { file, line: nline, keyword: &b.keyword, card: &ncard, width: w };
+            let f = Field {
+                file,
+                line: nline,
+                keyword: &b.keyword,
+                card: &ncard,
+                width: w,
+            };
             let mut n = [0u64; 8];
             for (k, slot) in n.iter_mut().enumerate() {
                 *slot = f.opt_id(first + k, NODE_FIELDS[k], &self.params)?;
@@ -537,25 +653,42 @@ impl<'l> Reader<'l> {
                 ));
             }
             let (kind, nodes) = classify_solid(n);
-            self.model.elements.push(Element { id, part, kind, nodes });
+            self.model.elements.push(Element {
+                id,
+                part,
+                kind,
+                nodes,
+            });
             i += 1 + extra;
         }
         if i > data.len() {
-            return Err(self.truncated(file, b, "the option cards of the last element are missing"));
+            return Err(self.truncated(
+                file,
+                b,
+                "the option cards of the last element are missing",
+            ));
         }
         Ok(())
     }
 
     fn truncated(&self, file: &str, b: &Block, what: &str) -> KeywordError {
         let line = b.data.last().map_or(b.line, |l| l.no);
-        Self::err(file, line, KeywordErrorKind::Truncated { keyword: b.keyword.clone(), what: what.to_string() })
+        Self::err(
+            file,
+            line,
+            KeywordErrorKind::Truncated {
+                keyword: b.keyword.clone(),
+                what: what.to_string(),
+            },
+        )
     }
 
     fn shells(&mut self, file: &str, b: &Block) -> Result<(), KeywordError> {
         let opts = Self::options(&b.keyword, "*ELEMENT_SHELL");
-        let Some(extra) =
-            Self::extra_cards(&opts, &[("THICKNESS", 1), ("BETA", 1), ("MCID", 1), ("OFFSET", 1)])
-        else {
+        let Some(extra) = Self::extra_cards(
+            &opts,
+            &[("THICKNESS", 1), ("BETA", 1), ("MCID", 1), ("OFFSET", 1)],
+        ) else {
             return self.unsupported_elements(file, b);
         };
         let w = b.format.id_width();
@@ -564,15 +697,21 @@ impl<'l> Reader<'l> {
         while i < data.len() {
             let l = data[i];
             let card = Card::uniform(l.text, w, 10);
-            let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: w };
+            let f = Field {
+                file,
+                line: l.no,
+                keyword: &b.keyword,
+                card: &card,
+                width: w,
+            };
             let id = f.id(0, "EID", &self.params)?;
             let part = f.id(1, "PID", &self.params)?;
             let mut n = [0u64; 4];
             for (k, slot) in n.iter_mut().enumerate() {
                 *slot = f.opt_id(2 + k, NODE_FIELDS[k], &self.params)?;
             }
-            for k in 4..8 {
-                if f.opt_id(2 + k, NODE_FIELDS[k], &self.params)? != 0 {
+            for (k, name) in NODE_FIELDS.iter().enumerate().skip(4) {
+                if f.opt_id(2 + k, name, &self.params)? != 0 {
                     return Err(Self::err(
                         file,
                         l.no,
@@ -605,15 +744,27 @@ impl<'l> Reader<'l> {
                 }
             }
             let (kind, nodes) = if corners.len() == 3 {
-                (ElementKind::Tri3, [corners[0], corners[1], corners[2], 0, 0, 0, 0, 0])
+                (
+                    ElementKind::Tri3,
+                    [corners[0], corners[1], corners[2], 0, 0, 0, 0, 0],
+                )
             } else {
                 (ElementKind::Quad4, [n[0], n[1], n[2], n[3], 0, 0, 0, 0])
             };
-            self.model.elements.push(Element { id, part, kind, nodes });
+            self.model.elements.push(Element {
+                id,
+                part,
+                kind,
+                nodes,
+            });
             i += 1 + extra;
         }
         if i > data.len() {
-            return Err(self.truncated(file, b, "the option cards of the last element are missing"));
+            return Err(self.truncated(
+                file,
+                b,
+                "the option cards of the last element are missing",
+            ));
         }
         Ok(())
     }
@@ -639,7 +790,13 @@ impl<'l> Reader<'l> {
         while i < data.len() {
             let l = data[i];
             let card = Card::uniform(l.text, w, 10);
-            let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: w };
+            let f = Field {
+                file,
+                line: l.no,
+                keyword: &b.keyword,
+                card: &card,
+                width: w,
+            };
             let id = f.id(0, "EID", &self.params)?;
             let part = f.id(1, "PID", &self.params)?;
             let n1 = f.id(2, "N1", &self.params)?;
@@ -654,21 +811,31 @@ impl<'l> Reader<'l> {
             i += 1 + extra;
         }
         if i > data.len() {
-            return Err(self.truncated(file, b, "the option cards of the last element are missing"));
+            return Err(self.truncated(
+                file,
+                b,
+                "the option cards of the last element are missing",
+            ));
         }
         Ok(())
     }
 
     fn parts(&mut self, file: &str, b: &Block) -> Result<(), KeywordError> {
         let w = b.format.wide();
-        if b.data.len() % 2 != 0 {
+        if !b.data.len().is_multiple_of(2) {
             return Err(self.truncated(file, b, "every part needs a title card and a PID card"));
         }
         for chunk in b.data.chunks(2) {
             let title = chunk[0].text.trim().to_string();
             let l = chunk[1];
             let card = Card::uniform(l.text, w, 8);
-            let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: w };
+            let f = Field {
+                file,
+                line: l.no,
+                keyword: &b.keyword,
+                card: &card,
+                width: w,
+            };
             let id = f.id(0, "PID", &self.params)?;
             let section = f.opt_id(1, "SECID", &self.params)?;
             let material = f.opt_id(2, "MID", &self.params)?;
@@ -714,7 +881,13 @@ impl<'l> Reader<'l> {
                 return Err(self.truncated(file, b, "a section title without its card"));
             };
             let card = Card::uniform(l.text, w, 8);
-            let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: w };
+            let f = Field {
+                file,
+                line: l.no,
+                keyword: &b.keyword,
+                card: &card,
+                width: w,
+            };
             let id = f.id(0, "SECID", &self.params)?;
             let elform = f.int(1, "ELFORM", &self.params)?;
             i += 1;
@@ -727,7 +900,13 @@ impl<'l> Reader<'l> {
             if kind == SectionKind::Shell {
                 if let Some(l2) = b.data.get(i) {
                     let c2 = Card::uniform(l2.text, w, 8);
-                    let f2 = Field { file, line: l2.no, keyword: &b.keyword, card: &c2, width: w };
+                    let f2 = Field {
+                        file,
+                        line: l2.no,
+                        keyword: &b.keyword,
+                        card: &c2,
+                        width: w,
+                    };
                     thickness = f2.real(0, "T1", &self.params)?;
                 }
                 let icomp = f.int(6, "ICOMP", &self.params)?.unwrap_or(0);
@@ -767,28 +946,45 @@ impl<'l> Reader<'l> {
 
     fn material(&mut self, file: &str, b: &Block) -> Result<(), KeywordError> {
         let titled = b.keyword.ends_with("_TITLE");
-        let title = if titled { b.data.first().map(|l| l.text.trim().to_string()) } else { None };
+        let title = if titled {
+            b.data.first().map(|l| l.text.trim().to_string())
+        } else {
+            None
+        };
         let Some(l) = b.data.get(usize::from(titled)).copied() else {
             return Err(self.truncated(file, b, "no material card"));
         };
         let w = b.format.wide();
         let card = Card::uniform(l.text, w, 8);
-        let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: w };
+        let f = Field {
+            file,
+            line: l.no,
+            keyword: &b.keyword,
+            card: &card,
+            width: w,
+        };
         let id = f.id(0, "MID", &self.params)?;
         // Optional properties: a parameter this reader cannot resolve leaves the property unknown.
         let mut unresolved = Vec::new();
-        let mut prop = |i: usize, name: &'static str, params: &Params| -> Result<Option<f64>, KeywordError> {
-            match card.real(i, params) {
-                Err(FieldProblem::UnknownParameter(p)) => {
-                    unresolved.push(format!("{name} = &{p}"));
-                    Ok(None)
+        let mut prop =
+            |i: usize, name: &'static str, params: &Params| -> Result<Option<f64>, KeywordError> {
+                match card.real(i, params) {
+                    Err(FieldProblem::UnknownParameter(p)) => {
+                        unresolved.push(format!("{name} = &{p}"));
+                        Ok(None)
+                    }
+                    _ => f.real(i, name, params),
                 }
-                _ => f.real(i, name, params),
-            }
-        };
+            };
         // Spring and damper materials have no density field.
-        let springy = ["*MAT_SPRING", "*MAT_DAMPER", "*MAT_S0", "*MAT_S1"].iter().any(|p| b.keyword.starts_with(p));
-        let density = if springy { None } else { prop(1, "RO", &self.params)? };
+        let springy = ["*MAT_SPRING", "*MAT_DAMPER", "*MAT_S0", "*MAT_S1"]
+            .iter()
+            .any(|p| b.keyword.starts_with(p));
+        let density = if springy {
+            None
+        } else {
+            prop(1, "RO", &self.params)?
+        };
         let (youngs_modulus, poisson_ratio) = match elastic_fields(&b.keyword) {
             Elastic::EandNu(e, nu) => (prop(e, "E", &self.params)?, prop(nu, "PR", &self.params)?),
             Elastic::E(e) => (prop(e, "E", &self.params)?, None),
@@ -796,9 +992,10 @@ impl<'l> Reader<'l> {
             Elastic::BulkShear(k, g) => {
                 let (k, g) = (prop(k, "BULK", &self.params)?, prop(g, "G0", &self.params)?);
                 match (k, g) {
-                    (Some(k), Some(g)) if 3.0 * k + g > 0.0 => {
-                        (Some(9.0 * k * g / (3.0 * k + g)), Some((3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g))))
-                    }
+                    (Some(k), Some(g)) if 3.0 * k + g > 0.0 => (
+                        Some(9.0 * k * g / (3.0 * k + g)),
+                        Some((3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g))),
+                    ),
                     _ => (None, None),
                 }
             }
@@ -817,7 +1014,10 @@ impl<'l> Reader<'l> {
             self.warn(
                 file,
                 l.no,
-                format!("material {id}: {} not resolved (parameter not defined)", unresolved.join(", ")),
+                format!(
+                    "material {id}: {} not resolved (parameter not defined)",
+                    unresolved.join(", ")
+                ),
             );
         }
         let keyword = b.keyword.clone();
@@ -834,9 +1034,17 @@ impl<'l> Reader<'l> {
     }
 
     #[allow(clippy::type_complexity)]
-    fn set(&mut self, file: &str, b: &Block) -> Result<(u64, Option<String>, [f64; 4], Vec<u64>), KeywordError> {
+    fn set(
+        &mut self,
+        file: &str,
+        b: &Block,
+    ) -> Result<(u64, Option<String>, [f64; 4], Vec<u64>), KeywordError> {
         let titled = b.keyword.ends_with("_TITLE");
-        let title = if titled { b.data.first().map(|l| l.text.trim().to_string()) } else { None };
+        let title = if titled {
+            b.data.first().map(|l| l.text.trim().to_string())
+        } else {
+            None
+        };
         let data: Vec<Line> = b
             .data
             .iter()
@@ -850,16 +1058,30 @@ impl<'l> Reader<'l> {
         };
         let w = b.format.wide();
         let card = Card::uniform(head.text, w, 6);
-        let f = Field { file, line: head.no, keyword: &b.keyword, card: &card, width: w };
+        let f = Field {
+            file,
+            line: head.no,
+            keyword: &b.keyword,
+            card: &card,
+            width: w,
+        };
         let id = f.id(0, "SID", &self.params)?;
         let mut attributes = [0.0; 4];
         for (k, a) in attributes.iter_mut().enumerate() {
-            *a = f.real(1 + k, ["DA1", "DA2", "DA3", "DA4"][k], &self.params)?.unwrap_or(0.0);
+            *a = f
+                .real(1 + k, ["DA1", "DA2", "DA3", "DA4"][k], &self.params)?
+                .unwrap_or(0.0);
         }
         let mut ids = Vec::new();
         for l in rest {
             let card = Card::uniform(l.text, w, 8);
-            let f = Field { file, line: l.no, keyword: &b.keyword, card: &card, width: w };
+            let f = Field {
+                file,
+                line: l.no,
+                keyword: &b.keyword,
+                card: &card,
+                width: w,
+            };
             for k in 0..card.len() {
                 let v = f.opt_id(k, "ID", &self.params)?;
                 if v != 0 {
@@ -875,7 +1097,14 @@ const NODE_FIELDS: [&str; 8] = ["N1", "N2", "N3", "N4", "N5", "N6", "N7", "N8"];
 
 fn is_material(kw: &str) -> bool {
     kw.starts_with("*MAT_")
-        && !["*MAT_ADD_", "*MAT_THERMAL_", "*MAT_NONLOCAL", "*MAT_PROPERTIES"].iter().any(|p| kw.starts_with(p))
+        && ![
+            "*MAT_ADD_",
+            "*MAT_THERMAL_",
+            "*MAT_NONLOCAL",
+            "*MAT_PROPERTIES",
+        ]
+        .iter()
+        .any(|p| kw.starts_with(p))
 }
 
 /// Where a material card's first line keeps its elastic constants (0-based field indices).
@@ -892,11 +1121,24 @@ fn elastic_fields(keyword: &str) -> Elastic {
     let name = keyword.strip_prefix("*MAT_").unwrap_or("");
     let name = name.strip_suffix("_TITLE").unwrap_or(name);
     match name {
-        "ELASTIC" | "001" | "RIGID" | "020" | "PLASTIC_KINEMATIC" | "003" | "PIECEWISE_LINEAR_PLASTICITY"
-        | "024" | "PLASTICITY_COMPRESSION_TENSION" | "124" | "ELASTIC_PLASTIC_THERMAL" | "004"
-        | "SIMPLIFIED_JOHNSON_COOK" | "098" | "JOHNSON_COOK" | "015" | "CABLE_DISCRETE_BEAM" | "071" => {
-            Elastic::EandNu(2, 3)
-        }
+        "ELASTIC"
+        | "001"
+        | "RIGID"
+        | "020"
+        | "PLASTIC_KINEMATIC"
+        | "003"
+        | "PIECEWISE_LINEAR_PLASTICITY"
+        | "024"
+        | "PLASTICITY_COMPRESSION_TENSION"
+        | "124"
+        | "ELASTIC_PLASTIC_THERMAL"
+        | "004"
+        | "SIMPLIFIED_JOHNSON_COOK"
+        | "098"
+        | "JOHNSON_COOK"
+        | "015"
+        | "CABLE_DISCRETE_BEAM"
+        | "071" => Elastic::EandNu(2, 3),
         "NULL" | "009" => Elastic::EandNu(6, 7),
         "FABRIC" | "034" => Elastic::EandNu(2, 5),
         "FU_CHANG_FOAM" | "083" | "LOW_DENSITY_FOAM" | "057" => Elastic::E(2),
@@ -947,19 +1189,46 @@ impl Field<'_> {
         let keyword = self.keyword.to_string();
         let place = self.card.where_(i, self.width);
         let kind = match p {
-            FieldProblem::Missing => KeywordErrorKind::Missing { keyword, field, place },
-            FieldProblem::NotInteger(text) => KeywordErrorKind::NotInteger { keyword, field, place, text },
-            FieldProblem::NotNumber(text) => KeywordErrorKind::NotNumber { keyword, field, place, text },
-            FieldProblem::UnknownParameter(name) => KeywordErrorKind::UnknownParameter { keyword, field, place, name },
+            FieldProblem::Missing => KeywordErrorKind::Missing {
+                keyword,
+                field,
+                place,
+            },
+            FieldProblem::NotInteger(text) => KeywordErrorKind::NotInteger {
+                keyword,
+                field,
+                place,
+                text,
+            },
+            FieldProblem::NotNumber(text) => KeywordErrorKind::NotNumber {
+                keyword,
+                field,
+                place,
+                text,
+            },
+            FieldProblem::UnknownParameter(name) => KeywordErrorKind::UnknownParameter {
+                keyword,
+                field,
+                place,
+                name,
+            },
         };
-        KeywordError { file: self.file.to_string(), line: self.line, kind }
+        KeywordError {
+            file: self.file.to_string(),
+            line: self.line,
+            kind,
+        }
     }
 
     /// A required positive id.
     fn id(&self, i: usize, field: &'static str, params: &Params) -> Result<u64, KeywordError> {
         match self.card.int(i, params) {
             Ok(Some(v)) if v > 0 => Ok(v as u64),
-            Ok(Some(v)) => Err(self.problem(i, field, FieldProblem::NotInteger(format!("{v} (ids are positive)")))),
+            Ok(Some(v)) => Err(self.problem(
+                i,
+                field,
+                FieldProblem::NotInteger(format!("{v} (ids are positive)")),
+            )),
             Ok(None) => Err(self.problem(i, field, FieldProblem::Missing)),
             Err(p) => Err(self.problem(i, field, p)),
         }
@@ -969,17 +1238,35 @@ impl Field<'_> {
     fn opt_id(&self, i: usize, field: &'static str, params: &Params) -> Result<u64, KeywordError> {
         match self.card.int(i, params) {
             Ok(Some(v)) if v >= 0 => Ok(v as u64),
-            Ok(Some(v)) => Err(self.problem(i, field, FieldProblem::NotInteger(format!("{v} (ids are not negative)")))),
+            Ok(Some(v)) => Err(self.problem(
+                i,
+                field,
+                FieldProblem::NotInteger(format!("{v} (ids are not negative)")),
+            )),
             Ok(None) => Ok(0),
             Err(p) => Err(self.problem(i, field, p)),
         }
     }
 
-    fn int(&self, i: usize, field: &'static str, params: &Params) -> Result<Option<i64>, KeywordError> {
-        self.card.int(i, params).map_err(|p| self.problem(i, field, p))
+    fn int(
+        &self,
+        i: usize,
+        field: &'static str,
+        params: &Params,
+    ) -> Result<Option<i64>, KeywordError> {
+        self.card
+            .int(i, params)
+            .map_err(|p| self.problem(i, field, p))
     }
 
-    fn real(&self, i: usize, field: &'static str, params: &Params) -> Result<Option<f64>, KeywordError> {
-        self.card.real(i, params).map_err(|p| self.problem(i, field, p))
+    fn real(
+        &self,
+        i: usize,
+        field: &'static str,
+        params: &Params,
+    ) -> Result<Option<f64>, KeywordError> {
+        self.card
+            .real(i, params)
+            .map_err(|p| self.problem(i, field, p))
     }
 }

@@ -16,7 +16,9 @@ fn node_cards(out: &mut String, nodes: &[Node]) {
     if long {
         out.push_str("*NODE +\n$#                 nid                   x                   y                   z\n");
     } else {
-        out.push_str("*NODE\n$#   nid               x               y               z      tc      rc\n");
+        out.push_str(
+            "*NODE\n$#   nid               x               y               z      tc      rc\n",
+        );
     }
     let (iw, cw) = if long { (20, 20) } else { (8, 16) };
     for n in nodes {
@@ -30,7 +32,10 @@ fn node_cards(out: &mut String, nodes: &[Node]) {
 
 /// A `*NODE` include with the model's node ids and positions (`positions` aligned with
 /// `model.nodes`; the model's own positions when `None`).
-pub fn write_node_include(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Result<Vec<u8>, KeywordError> {
+pub fn write_node_include(
+    model: &FeModel,
+    positions: Option<&[[f64; 3]]>,
+) -> Result<Vec<u8>, KeywordError> {
     let nodes = posed_nodes(model, positions)?;
     let mut out = String::from("*KEYWORD\n");
     node_cards(&mut out, &nodes);
@@ -41,9 +46,12 @@ pub fn write_node_include(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Re
 fn posed_nodes(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Result<Vec<Node>, KeywordError> {
     match positions {
         None => Ok(model.nodes.clone()),
-        Some(p) if p.len() == model.nodes.len() => {
-            Ok(model.nodes.iter().zip(p).map(|(n, &pos)| Node { id: n.id, pos }).collect())
-        }
+        Some(p) if p.len() == model.nodes.len() => Ok(model
+            .nodes
+            .iter()
+            .zip(p)
+            .map(|(n, &pos)| Node { id: n.id, pos })
+            .collect()),
         Some(p) => Err(write_error(format!(
             "{} positions given for a model of {} nodes",
             p.len(),
@@ -53,7 +61,11 @@ fn posed_nodes(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Result<Vec<No
 }
 
 fn write_error(what: String) -> KeywordError {
-    KeywordError { file: String::new(), line: 0, kind: KeywordErrorKind::Write { what } }
+    KeywordError {
+        file: String::new(),
+        line: 0,
+        kind: KeywordErrorKind::Write { what },
+    }
 }
 
 fn id_cards(out: &mut String, ids: &[u64]) {
@@ -74,15 +86,20 @@ fn title_card(out: &mut String, title: &Option<String>) {
 
 /// The whole model as one deck in standard columns: nodes, elements, parts, and the sections,
 /// materials and other blocks as they were read.
-pub fn write_deck(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Result<Vec<u8>, KeywordError> {
+pub fn write_deck(
+    model: &FeModel,
+    positions: Option<&[[f64; 3]]>,
+) -> Result<Vec<u8>, KeywordError> {
     let nodes = posed_nodes(model, positions)?;
     let mut out = String::from("*KEYWORD\n");
     if let Some(t) = &model.title {
         let _ = writeln!(out, "*TITLE\n{t}");
     }
     // Parameters first: other cards may refer to them.
-    let (params, rest): (Vec<_>, Vec<_>) =
-        model.verbatim.iter().partition(|b| b.keyword.starts_with("*PARAMETER"));
+    let (params, rest): (Vec<_>, Vec<_>) = model
+        .verbatim
+        .iter()
+        .partition(|b| b.keyword.starts_with("*PARAMETER"));
     for b in &params {
         out.push_str(&b.text);
         out.push('\n');
@@ -90,7 +107,9 @@ pub fn write_deck(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Result<Vec
     if !nodes.is_empty() {
         node_cards(&mut out, &nodes);
     }
-    let long_ids = model.elements.iter().any(|e| e.id > 99_999_999 || e.part > 99_999_999 || e.nodes.iter().any(|&n| n > 99_999_999));
+    let long_ids = model.elements.iter().any(|e| {
+        e.id > 99_999_999 || e.part > 99_999_999 || e.nodes.iter().any(|&n| n > 99_999_999)
+    });
     let (w, suffix) = if long_ids { (20, " +") } else { (8, "") };
     let section = |kw: &str, out: &mut String, filter: &dyn Fn(ElementKind) -> bool| {
         let mut first = true;
@@ -101,7 +120,9 @@ pub fn write_deck(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Result<Vec
             }
             let _ = write!(out, "{:>w$}{:>w$}", e.id, e.part);
             let nodes: Vec<u64> = match e.kind {
-                ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4 => solid_card(e.kind, &e.nodes).to_vec(),
+                ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4 => {
+                    solid_card(e.kind, &e.nodes).to_vec()
+                }
                 ElementKind::Quad4 => e.nodes[..4].to_vec(),
                 ElementKind::Tri3 => vec![e.nodes[0], e.nodes[1], e.nodes[2], e.nodes[2]],
                 ElementKind::Beam2 => e.nodes[..3].to_vec(),
@@ -134,7 +155,12 @@ pub fn write_deck(model: &FeModel, positions: Option<&[[f64; 3]]>) -> Result<Vec
         .node_sets
         .iter()
         .map(|s| ("*SET_NODE_LIST", s.id, &s.title, s.attributes, &s.nodes))
-        .chain(model.part_sets.iter().map(|s| ("*SET_PART_LIST", s.id, &s.title, s.attributes, &s.parts)))
+        .chain(
+            model
+                .part_sets
+                .iter()
+                .map(|s| ("*SET_PART_LIST", s.id, &s.title, s.attributes, &s.parts)),
+        )
     {
         let _ = writeln!(out, "{kw}{}", if title.is_some() { "_TITLE" } else { "" });
         title_card(&mut out, title);
@@ -157,7 +183,10 @@ impl Deck {
     /// Every file of the deck, with the node cards of moved nodes rewritten and every other byte as
     /// read. `positions` is aligned with `self.model.nodes`. A node whose position equals the one
     /// read keeps its card byte for byte, so with no change the files come back identical.
-    pub fn write_with_positions(&self, positions: &[[f64; 3]]) -> Result<Vec<(String, Vec<u8>)>, KeywordError> {
+    pub fn write_with_positions(
+        &self,
+        positions: &[[f64; 3]],
+    ) -> Result<Vec<(String, Vec<u8>)>, KeywordError> {
         if positions.len() != self.model.nodes.len() {
             return Err(write_error(format!(
                 "{} positions given for a deck of {} nodes",
@@ -167,15 +196,29 @@ impl Deck {
         }
         let mut edits: Vec<Vec<(usize, usize, String)>> = vec![Vec::new(); self.files.len()];
         for ((line, node), pos) in self.node_lines.iter().zip(&self.model.nodes).zip(positions) {
-            if node.pos.iter().zip(pos).all(|(a, b)| a.to_bits() == b.to_bits()) {
+            if node
+                .pos
+                .iter()
+                .zip(pos)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+            {
                 continue;
             }
             if !pos.iter().all(|c| c.is_finite()) {
-                return Err(write_error(format!("node {} has a non-finite position {pos:?}", node.id)));
+                return Err(write_error(format!(
+                    "node {} has a non-finite position {pos:?}",
+                    node.id
+                )));
             }
-            let old = self.files.get(line.file).and_then(|f| f.bytes.get(line.start..line.end));
+            let old = self
+                .files
+                .get(line.file)
+                .and_then(|f| f.bytes.get(line.start..line.end));
             let (Some(old), Some(edits)) = (old, edits.get_mut(line.file)) else {
-                return Err(write_error(format!("node {}: its card lies outside the deck", node.id)));
+                return Err(write_error(format!(
+                    "node {}: its card lies outside the deck",
+                    node.id
+                )));
             };
             let new = rewrite_node_line(&String::from_utf8_lossy(old), line.fixed, pos);
             edits.push((line.start, line.end, new));
