@@ -237,7 +237,7 @@ fn split(glb: &[u8]) -> (Value, Vec<u8>) {
 
 fn assemble(json: &Value, bin: &[u8]) -> Vec<u8> {
     let mut j = serde_json::to_vec(json).expect("serialises");
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let total = 12 + 8 + j.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
@@ -338,7 +338,14 @@ fn small_models_round_trip() {
 // ---------------------------------------------------------------- the surface
 
 /// The triangles of every TRIANGLES primitive in the file, and the positions, through the gltf crate.
-fn file_surface(glb: &[u8]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<[f32; 3]>) {
+/// Positions, triangles and normals as a glTF client sees them.
+struct FileSurface {
+    pos: Vec<[f64; 3]>,
+    tris: Vec<[u32; 3]>,
+    nrm: Vec<[f32; 3]>,
+}
+
+fn file_surface(glb: &[u8]) -> FileSurface {
     let g = gltf::Gltf::from_slice(glb).expect("the gltf crate opens the file");
     let bin = g.blob.as_deref().expect("GLB binary chunk");
     let mut tris = Vec::new();
@@ -359,14 +366,14 @@ fn file_surface(glb: &[u8]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<[f32; 3]>) {
             }
         }
     }
-    (pos, tris, nrm)
+    FileSurface { pos, tris, nrm }
 }
 
 #[test]
 fn two_hex_block_has_ten_outward_boundary_quads() {
     let m = two_hexes();
     let glb = write_glb(&m).expect("writes");
-    let (pos, tris, _) = file_surface(&glb);
+    let FileSurface { pos, tris, .. } = file_surface(&glb);
     assert_eq!(
         tris.len(),
         20,
@@ -388,7 +395,7 @@ fn surface_is_per_part() {
     let mut m = two_hexes();
     m.elements[1].part = 2;
     m.parts.push(part(2, "second", PartKind::Bone));
-    let (pos, tris, _) = file_surface(&write_glb(&m).expect("writes"));
+    let FileSurface { pos, tris, .. } = file_surface(&write_glb(&m).expect("writes"));
     assert_eq!(tris.len(), 24, "each part is closed on its own");
     assert!((six_signed_volume(&pos, &tris) / 6.0 - 2.0).abs() < 1e-6);
 }
@@ -396,7 +403,7 @@ fn surface_is_per_part() {
 #[test]
 fn every_solid_kind_is_drawn_outward() {
     let m = every_kind();
-    let (pos, tris, nrm) = file_surface(&write_glb(&m).expect("writes"));
+    let FileSurface { pos, tris, nrm } = file_surface(&write_glb(&m).expect("writes"));
     assert_eq!(
         pos.len(),
         m.nodes.len(),
@@ -628,7 +635,8 @@ fn bad_extras_name_their_path() {
     fn r(j: &mut Value) -> &mut Value {
         &mut j["asset"]["extras"]["repose"]
     }
-    let cases: Vec<(Box<dyn FnOnce(&mut Value)>, &str)> = vec![
+    type Edit = Box<dyn FnOnce(&mut Value)>;
+    let cases: Vec<(Edit, &str)> = vec![
         (
             Box::new(|j| r(j)["version"] = 2.into()),
             "asset.extras.repose.version is version 2",

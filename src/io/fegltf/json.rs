@@ -187,9 +187,12 @@ mod tests {
             .get("a")
             .and_then(|a| a.get("b"))
             .and_then(|b| b.u64_array())
-            .unwrap_err();
+            .expect_err("should fail");
         assert_eq!(e.to_string(), "a.b[1] should be a non-negative integer");
-        let e = At::root(&v).get("a").and_then(|a| a.get("c")).unwrap_err();
+        let e = At::root(&v)
+            .get("a")
+            .and_then(|a| a.get("c"))
+            .expect_err("should fail");
         assert_eq!(e.to_string(), "a.c is missing");
     }
 }
