@@ -843,3 +843,78 @@ fn khronos_validator_reports_no_errors() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// ---------------------------------------------------------------- the VIVA+ shoe deck
+
+const VIVA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/vivaplus");
+
+fn viva_shoes() -> FeModel {
+    let path = format!("{VIVA}/vivaplus-shoes-standing.k");
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| {
+        panic!("{path}: {e} (the shared VIVA+ data must be beside the checkout)")
+    });
+    let mut loader = |p: &str| std::fs::read(p).ok();
+    repose::io::keyword::read_model(&path, bytes, &mut loader).expect("the shoe deck reads")
+}
+
+/// Volume enclosed by the parts' surfaces, summed over parts.
+fn surface_volume(m: &FeModel) -> f64 {
+    let pos = positions(m);
+    repose::io::fegltf::part_surfaces(m)
+        .iter()
+        .map(|s| six_signed_volume(&pos, &s.triangles) / 6.0)
+        .sum()
+}
+
+#[test]
+fn viva_shoes_round_trip_and_validate() {
+    let m = viva_shoes();
+    assert_eq!(m.nodes.len(), 5298);
+    assert_eq!(m.count(ElementKind::Hex8), 1884);
+    assert_eq!(m.count(ElementKind::Penta6), 156);
+    let glb = write_glb(&m).expect("writes");
+    assert_eq!(
+        read_glb(&glb).expect("reads"),
+        m,
+        "deck -> glb -> model is lossless"
+    );
+    assert_eq!(write_glb(&m).expect("writes"), glb);
+
+    // The per-part outer surface of the solids encloses exactly the solids' volume: compare with
+    // the model split into one part per solid element (every face then on the surface).
+    let solids = FeModel {
+        elements: m
+            .elements
+            .iter()
+            .filter(|e| e.kind.is_solid())
+            .copied()
+            .collect(),
+        ..m.clone()
+    };
+    let split = FeModel {
+        elements: solids
+            .elements
+            .iter()
+            .map(|e| Element { part: e.id, ..*e })
+            .collect(),
+        parts: solids
+            .elements
+            .iter()
+            .map(|e| part(e.id, "", PartKind::Other))
+            .collect(),
+        ..solids.clone()
+    };
+    let (whole, pieces) = (surface_volume(&solids), surface_volume(&split));
+    assert!(
+        pieces > 0.0 && ((whole - pieces) / pieces).abs() < 1e-9,
+        "{whole} vs {pieces}"
+    );
+
+    let dir = temp_dir("viva");
+    let path = dir.join("vivaplus-shoes-standing.glb");
+    std::fs::write(&path, &glb).expect("write temp file");
+    let (ok, report) = validate(std::slice::from_ref(&path));
+    println!("{report}");
+    assert!(ok && report.contains(": 0 errors"), "{report}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -23,7 +23,7 @@ pub struct PartSurface {
 }
 
 /// Faces of each solid kind as local corner lists in LS-DYNA node order, outward for an element of
-/// positive volume. Quads are split along their first diagonal (corners 0-2).
+/// positive volume.
 pub(crate) fn solid_faces(kind: ElementKind) -> &'static [&'static [usize]] {
     match kind {
         ElementKind::Hex8 => &[
@@ -73,7 +73,24 @@ pub fn six_signed_volume(positions: &[V3], triangles: &[[u32; 3]]) -> f64 {
         .sum()
 }
 
-/// Split a polygon (3 or 4 corners) into triangles, dropping those that repeat a node.
+/// A face's corners without repeats of the previous corner (cyclically): the face a degenerate
+/// element really has (`a b c c` is the triangle `a b c`, `a a b b` is no face at all).
+fn polygon(corners: &[u32]) -> Vec<u32> {
+    let mut out: Vec<u32> = Vec::with_capacity(corners.len());
+    for &c in corners {
+        if out.last() != Some(&c) {
+            out.push(c);
+        }
+    }
+    while out.len() > 1 && out.first() == out.last() {
+        out.pop();
+    }
+    out
+}
+
+/// Split a polygon (3 or 4 corners) into triangles, dropping those that repeat a node. A quad is
+/// split along the diagonal through its lowest node index, so the two elements that share a face
+/// split it the same way.
 fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) {
     let mut push = |t: [u32; 3]| {
         if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
@@ -83,8 +100,13 @@ fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) {
     match *corners {
         [a, b, c] => push([a, b, c]),
         [a, b, c, d] => {
-            push([a, b, c]);
-            push([a, c, d]);
+            if a.min(c) <= b.min(d) {
+                push([a, b, c]);
+                push([a, c, d]);
+            } else {
+                push([b, c, d]);
+                push([b, d, a]);
+            }
         }
         _ => {}
     }
@@ -146,7 +168,14 @@ fn part_surface(
             ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4 => {
                 let oriented: Vec<Vec<u32>> = solid_faces(e.kind)
                     .iter()
-                    .map(|f| f.iter().filter_map(|&c| idx.get(c).copied()).collect())
+                    .map(|f| {
+                        polygon(
+                            &f.iter()
+                                .filter_map(|&c| idx.get(c).copied())
+                                .collect::<Vec<_>>(),
+                        )
+                    })
+                    .filter(|f| f.len() >= 3)
                     .collect();
                 let mut tris = Vec::new();
                 for f in &oriented {
