@@ -49,7 +49,7 @@ fn accessor<'d>(
     index: u64,
     components: &[u64],
     ty: &str,
-) -> Result<(u64, Elements<'d>), FeGltfError> {
+) -> Result<Elements<'d>, FeGltfError> {
     let list = doc.root.get("accessors")?.array()?;
     let a = usize::try_from(index)
         .ok()
@@ -103,15 +103,12 @@ fn accessor<'d>(
     let bytes = extent
         .and_then(|end| view_bytes.get(offset..end))
         .ok_or_else(|| invalid(&a.path, "runs past the end of its bufferView"))?;
-    Ok((
-        ct,
-        Elements {
-            bytes,
-            stride,
-            elem,
-            count,
-        },
-    ))
+    Ok(Elements {
+        bytes,
+        stride,
+        elem,
+        count,
+    })
 }
 
 fn le_u32(b: &[u8]) -> u32 {
@@ -145,7 +142,7 @@ pub(crate) fn import(doc: &Doc) -> Result<FeModel, FeGltfError> {
             let (base, count) = match node_runs.get(&pos_accessor) {
                 Some(&run) => run,
                 None => {
-                    let (_, pts) = accessor(doc, &pos_at.path, pos_accessor, &[FLOAT], "VEC3")?;
+                    let pts = accessor(doc, &pos_at.path, pos_accessor, &[FLOAT], "VEC3")?;
                     let base = model.nodes.len() as u64;
                     for i in 0..pts.count {
                         let b = pts.get(i);
@@ -163,7 +160,7 @@ pub(crate) fn import(doc: &Doc) -> Result<FeModel, FeGltfError> {
             };
             let indices: Vec<u32> = match prim.opt("indices")? {
                 Some(ix) => {
-                    let (ct, e) = accessor(
+                    let e = accessor(
                         doc,
                         &ix.path,
                         ix.u64()?,
@@ -174,12 +171,10 @@ pub(crate) fn import(doc: &Doc) -> Result<FeModel, FeGltfError> {
                     for k in 0..e.count {
                         let v = le_u32(e.get(k));
                         if v as usize >= count {
-                            let what = if ct == UNSIGNED_INT {
-                                ""
-                            } else {
-                                " (narrow type)"
-                            };
-                            return Err(invalid(&ix.path, format!("index {v}{what} at position {k} is not below the vertex count {count}")));
+                            let reason = format!(
+                                "index {v} at position {k} is not below the vertex count {count}"
+                            );
+                            return Err(invalid(&ix.path, reason));
                         }
                         out.push(v);
                     }
