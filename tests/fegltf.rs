@@ -837,8 +837,22 @@ fn khronos_validator_reports_no_errors() {
     println!("{report}");
     assert!(ok, "the validator found errors:\n{report}");
     assert_eq!(
-        report.matches(": 0 errors").count(),
+        report.matches(": 0 errors, 0 warnings").count(),
         files.len(),
+        "{report}"
+    );
+
+    // Negative control: the harness does see errors (normals of length 2 in bufferView 1).
+    let (json, mut bin) = split(&write_glb(&two_hexes()).expect("writes"));
+    let nrm = json["bufferViews"][1]["byteOffset"]
+        .as_u64()
+        .expect("offset") as usize;
+    bin[nrm..nrm + 4].copy_from_slice(&2.0f32.to_le_bytes());
+    let broken = dir.join("broken-normal.glb");
+    std::fs::write(&broken, assemble(&json, &bin)).expect("write temp file");
+    let (ok, report) = validate(std::slice::from_ref(&broken));
+    assert!(
+        !ok && report.contains("ACCESSOR_VECTOR3_NON_UNIT"),
         "{report}"
     );
     let _ = std::fs::remove_dir_all(&dir);
@@ -915,6 +929,6 @@ fn viva_shoes_round_trip_and_validate() {
     std::fs::write(&path, &glb).expect("write temp file");
     let (ok, report) = validate(std::slice::from_ref(&path));
     println!("{report}");
-    assert!(ok && report.contains(": 0 errors"), "{report}");
+    assert!(ok && report.contains(": 0 errors, 0 warnings"), "{report}");
     let _ = std::fs::remove_dir_all(&dir);
 }
