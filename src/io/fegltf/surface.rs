@@ -8,6 +8,7 @@
 //! outward even for inverted elements. Triangles that repeat a node (degenerate elements) are dropped.
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::model::{ElementKind, FeModel};
 
@@ -64,28 +65,137 @@ fn dot(a: V3, b: V3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Six times the signed volume enclosed by triangles (divergence theorem).
+/// Six times the signed volume enclosed by triangles (divergence theorem), positive for a closed
+/// surface oriented outward. Indices beyond `positions` count as the origin.
 pub fn six_signed_volume(positions: &[V3], triangles: &[[u32; 3]]) -> f64 {
-    let at = |i: u32| positions.get(i as usize).copied().unwrap_or([0.0; 3]);
+    six_signed_volume_about(positions, triangles, [0.0; 3])
+}
+
+fn six_signed_volume_about(positions: &[V3], triangles: &[[u32; 3]], origin: V3) -> f64 {
+    let at = |i: u32| sub(positions.get(i as usize).copied().unwrap_or(origin), origin);
     triangles
         .iter()
         .map(|t| dot(at(t[0]), cross(at(t[1]), at(t[2]))))
         .sum()
 }
 
-/// A face's corners without repeats of the previous corner (cyclically): the face a degenerate
-/// element really has (`a b c c` is the triangle `a b c`, `a a b b` is no face at all).
-fn polygon(corners: &[u32]) -> Vec<u32> {
-    let mut out: Vec<u32> = Vec::with_capacity(corners.len());
-    for &c in corners {
-        if out.last() != Some(&c) {
-            out.push(c);
+/// A polygon of up to 4 node indices.
+#[derive(Clone, Copy, Default)]
+struct Face {
+    corners: [u32; 4],
+    len: usize,
+}
+
+impl Face {
+    fn corners(&self) -> &[u32] {
+        self.corners.get(..self.len).unwrap_or(&[])
+    }
+
+    /// The sorted corner set, which two elements sharing the face agree on.
+    fn key(&self) -> (u64, u64) {
+        let mut k = [u32::MAX; 4];
+        for (k, &c) in k.iter_mut().zip(self.corners()) {
+            *k = c;
+        }
+        k.sort_unstable();
+        let pair = |a: u32, b: u32| (u64::from(a) << 32) | u64::from(b);
+        (pair(k[0], k[1]), pair(k[2], k[3]))
+    }
+
+    fn reverse(&mut self) {
+        if let Some(c) = self.corners.get_mut(..self.len) {
+            c.reverse();
         }
     }
-    while out.len() > 1 && out.first() == out.last() {
-        out.pop();
+}
+
+/// A face's corners without repeats of the previous corner (cyclically): the face a degenerate
+/// element really has (`a b c c` is the triangle `a b c`, `a a b b` is no face at all).
+fn polygon(corners: impl IntoIterator<Item = u32>) -> Face {
+    let mut f = Face::default();
+    for c in corners {
+        if f.corners().last() != Some(&c) && f.len < 4 {
+            f.corners[f.len] = c;
+            f.len += 1;
+        }
     }
-    out
+    while f.len > 1 && f.corners().first() == f.corners().last() {
+        f.len -= 1;
+    }
+    f
+}
+
+/// A fast hasher for face keys and node ids (the multiply-rotate hash of rustc's FxHasher); the
+/// keys are not attacker-chosen in a way that matters here, since a file never feeds this map.
+#[derive(Default)]
+struct FastHasher(u64);
+
+impl Hasher for FastHasher {
+    fn finish(&self) -> u64 {
+        // A final avalanche (murmur3's fmix64) so that low and high bits depend on every input bit.
+        let mut h = self.0;
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^= h >> 33;
+        h
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
+type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
+
+/// Node id to index in `FeModel::nodes`: a table when the ids are dense enough (the usual case, and
+/// far faster on big models), a hash map otherwise. With duplicate ids the first node wins.
+enum NodeIndex {
+    Dense(Vec<u32>),
+    Map(FastMap<u64, u32>),
+}
+
+impl NodeIndex {
+    fn new(model: &FeModel) -> Self {
+        let n = model.nodes.len().min(u32::MAX as usize - 1);
+        let nodes = model.nodes.get(..n).unwrap_or(&[]);
+        let max = nodes.iter().map(|x| x.id).max().unwrap_or(0);
+        match usize::try_from(max) {
+            Ok(max) if max <= 4 * n + 1024 => {
+                let mut table = vec![u32::MAX; max + 1];
+                for (i, x) in nodes.iter().enumerate().rev() {
+                    if let Some(slot) = table.get_mut(x.id as usize) {
+                        *slot = i as u32;
+                    }
+                }
+                NodeIndex::Dense(table)
+            }
+            _ => {
+                let mut map = FastMap::default();
+                map.reserve(n);
+                for (i, x) in nodes.iter().enumerate() {
+                    map.entry(x.id).or_insert(i as u32);
+                }
+                NodeIndex::Map(map)
+            }
+        }
+    }
+
+    fn get(&self, id: u64) -> Option<u32> {
+        match self {
+            NodeIndex::Dense(t) => usize::try_from(id)
+                .ok()
+                .and_then(|i| t.get(i))
+                .copied()
+                .filter(|&i| i != u32::MAX),
+            NodeIndex::Map(m) => m.get(&id).copied(),
+        }
+    }
 }
 
 /// Split a polygon (3 or 4 corners) into triangles, dropping those that repeat a node. A quad is
@@ -115,12 +225,8 @@ fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) {
 /// Every part's surface, in the order of `model.parts`. Elements whose part is not defined, or that
 /// refer to a node that is not defined, are not drawn. With duplicate node ids the first node wins.
 pub fn part_surfaces(model: &FeModel) -> Vec<PartSurface> {
-    let mut node_index: HashMap<u64, u32> = HashMap::with_capacity(model.nodes.len());
-    for (i, n) in model.nodes.iter().enumerate() {
-        let Ok(i) = u32::try_from(i) else { break };
-        node_index.entry(n.id).or_insert(i);
-    }
-    let mut by_part: HashMap<u64, Vec<usize>> = HashMap::new();
+    let node_index = NodeIndex::new(model);
+    let mut by_part: FastMap<u64, Vec<usize>> = FastMap::default();
     for (i, e) in model.elements.iter().enumerate() {
         by_part.entry(e.part).or_default().push(i);
     }
@@ -139,77 +245,82 @@ fn part_surface(
     model: &FeModel,
     part: u64,
     elements: &[usize],
-    node_index: &HashMap<u64, u32>,
+    node_index: &NodeIndex,
     positions: &[V3],
 ) -> PartSurface {
     let mut surface = PartSurface {
         part,
         ..PartSurface::default()
     };
-    // Solid faces keyed by their sorted corner set; value: (occurrences, oriented corners).
-    let mut faces: Vec<(u32, Vec<u32>)> = Vec::new();
-    let mut face_slot: HashMap<[u32; 4], usize> = HashMap::new();
+    // Solid faces in element order, and their corner-set keys (sorted later to find the unshared).
+    let mut faces: Vec<Face> = Vec::new();
+    let mut keys: Vec<((u64, u64), usize)> = Vec::new();
+    let mut scratch: Vec<[u32; 3]> = Vec::with_capacity(12);
     for e in elements.iter().filter_map(|&i| model.elements.get(i)) {
-        let idx: Option<Vec<u32>> = e
-            .node_ids()
-            .iter()
-            .map(|id| node_index.get(id).copied())
-            .collect();
-        let Some(idx) = idx else { continue };
+        let ids = e.node_ids();
+        let mut idx = [0u32; 8];
+        let mut resolved = 0;
+        for (slot, id) in idx.iter_mut().zip(ids) {
+            let Some(i) = node_index.get(*id) else { break };
+            *slot = i;
+            resolved += 1;
+        }
+        if resolved < ids.len() {
+            continue;
+        }
+        let idx = idx.get(..resolved).unwrap_or(&[]);
         match e.kind {
             ElementKind::Beam2 => {
-                if let [a, b] = idx[..] {
+                if let [a, b] = *idx {
                     if a != b {
                         surface.lines.push([a, b]);
                     }
                 }
             }
-            ElementKind::Quad4 | ElementKind::Tri3 => triangulate(&idx, &mut surface.triangles),
+            ElementKind::Quad4 | ElementKind::Tri3 => triangulate(idx, &mut surface.triangles),
             ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4 => {
-                let oriented: Vec<Vec<u32>> = solid_faces(e.kind)
-                    .iter()
-                    .map(|f| {
-                        polygon(
-                            &f.iter()
-                                .filter_map(|&c| idx.get(c).copied())
-                                .collect::<Vec<_>>(),
-                        )
-                    })
-                    .filter(|f| f.len() >= 3)
-                    .collect();
-                let mut tris = Vec::new();
-                for f in &oriented {
-                    triangulate(f, &mut tris);
+                let mut own = [Face::default(); 6];
+                let mut count = 0;
+                for f in solid_faces(e.kind) {
+                    let p = polygon(f.iter().filter_map(|&c| idx.get(c).copied()));
+                    if let (true, Some(slot)) = (p.len >= 3, own.get_mut(count)) {
+                        *slot = p;
+                        count += 1;
+                    }
                 }
-                let inverted = six_signed_volume(positions, &tris) < 0.0;
-                for mut f in oriented {
+                let own = own.get_mut(..count).unwrap_or(&mut []);
+                scratch.clear();
+                for f in own.iter() {
+                    triangulate(f.corners(), &mut scratch);
+                }
+                // The volume about the element's first node, which keeps round-off small far from 0.
+                let origin = idx
+                    .first()
+                    .and_then(|&i| positions.get(i as usize))
+                    .copied()
+                    .unwrap_or([0.0; 3]);
+                let inverted = six_signed_volume_about(positions, &scratch, origin) < 0.0;
+                for f in own.iter_mut() {
                     if inverted {
                         f.reverse();
                     }
-                    let mut key = [u32::MAX; 4];
-                    for (k, &c) in key.iter_mut().zip(&f) {
-                        *k = c;
-                    }
-                    key.sort_unstable();
-                    match face_slot.get(&key) {
-                        Some(&s) => {
-                            if let Some(face) = faces.get_mut(s) {
-                                face.0 += 1;
-                            }
-                        }
-                        None => {
-                            face_slot.insert(key, faces.len());
-                            faces.push((1, f));
-                        }
-                    }
+                    keys.push((f.key(), faces.len()));
+                    faces.push(*f);
                 }
             }
         }
     }
-    for (count, f) in &faces {
-        if *count == 1 {
-            triangulate(f, &mut surface.triangles);
+    keys.sort_unstable();
+    let mut outer = vec![false; faces.len()];
+    for group in keys.chunk_by(|a, b| a.0 == b.0) {
+        if let [(_, i)] = group {
+            if let Some(o) = outer.get_mut(*i) {
+                *o = true;
+            }
         }
+    }
+    for (f, _) in faces.iter().zip(&outer).filter(|(_, &o)| o) {
+        triangulate(f.corners(), &mut surface.triangles);
     }
     surface
 }
