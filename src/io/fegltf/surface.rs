@@ -8,7 +8,6 @@
 //! outward even for inverted elements. Triangles that repeat a node (degenerate elements) are dropped.
 
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::model::{ElementKind, FeModel};
 
@@ -125,39 +124,11 @@ fn polygon(corners: impl IntoIterator<Item = u32>) -> Face {
     f
 }
 
-/// A fast hasher for face keys and node ids (the multiply-rotate hash of rustc's FxHasher); the
-/// keys are not attacker-chosen in a way that matters here, since a file never feeds this map.
-#[derive(Default)]
-struct FastHasher(u64);
-
-impl Hasher for FastHasher {
-    fn finish(&self) -> u64 {
-        // A final avalanche (murmur3's fmix64) so that low and high bits depend on every input bit.
-        let mut h = self.0;
-        h ^= h >> 33;
-        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
-        h ^= h >> 33;
-        h
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
-        }
-    }
-
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
-    }
-}
-
-type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
-
 /// Node id to index in `FeModel::nodes`: a table when the ids are dense enough (the usual case, and
 /// far faster on big models), a hash map otherwise. With duplicate ids the first node wins.
 enum NodeIndex {
     Dense(Vec<u32>),
-    Map(FastMap<u64, u32>),
+    Map(HashMap<u64, u32>),
 }
 
 impl NodeIndex {
@@ -176,7 +147,7 @@ impl NodeIndex {
                 NodeIndex::Dense(table)
             }
             _ => {
-                let mut map = FastMap::default();
+                let mut map = HashMap::new();
                 map.reserve(n);
                 for (i, x) in nodes.iter().enumerate() {
                     map.entry(x.id).or_insert(i as u32);
@@ -226,7 +197,7 @@ fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) {
 /// refer to a node that is not defined, are not drawn. With duplicate node ids the first node wins.
 pub fn part_surfaces(model: &FeModel) -> Vec<PartSurface> {
     let node_index = NodeIndex::new(model);
-    let mut by_part: FastMap<u64, Vec<usize>> = FastMap::default();
+    let mut by_part: HashMap<u64, Vec<usize>> = HashMap::new();
     for (i, e) in model.elements.iter().enumerate() {
         by_part.entry(e.part).or_default().push(i);
     }

@@ -1,9 +1,9 @@
-//! Writing FE-glTF.
+//! Writing FE-glTF (layout in `docs/fe-gltf.md`).
 
 use serde_json::{json, Map, Value};
 
 use super::json::f64_value;
-use super::surface::{node_normals, part_surfaces};
+use super::surface::{node_normals, part_surfaces, PartSurface};
 use super::{glb, kind_code, kind_colour, FeGltfError, FORMAT_VERSION};
 use crate::model::{FeModel, PartKind, SectionKind};
 
@@ -14,6 +14,31 @@ const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 const TRIANGLES: u32 = 4;
 const LINES: u32 = 1;
 
+/// A JSON object under construction; members set to `None` are left out.
+struct Obj(Map<String, Value>);
+
+impl Obj {
+    fn new() -> Self {
+        Obj(Map::new())
+    }
+
+    fn set(mut self, key: &str, v: impl Into<Value>) -> Self {
+        self.0.insert(key.into(), v.into());
+        self
+    }
+
+    fn opt<T: Into<Value>>(mut self, key: &str, v: Option<T>) -> Self {
+        if let Some(v) = v {
+            self.0.insert(key.into(), v.into());
+        }
+        self
+    }
+
+    fn done(self) -> Value {
+        Value::Object(self.0)
+    }
+}
+
 /// The binary chunk under construction and its bufferViews (each starts on an 8-byte boundary).
 #[derive(Default)]
 struct Bin {
@@ -22,26 +47,30 @@ struct Bin {
 }
 
 impl Bin {
+    fn align(&mut self) {
+        while !self.data.len().is_multiple_of(8) {
+            self.data.push(0);
+        }
+    }
+
     /// Append a bufferView; `None` for empty data, since glTF forbids empty views.
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> Option<usize> {
         if bytes.is_empty() {
             return None;
         }
-        while !self.data.len().is_multiple_of(8) {
-            self.data.push(0);
-        }
-        let mut v =
-            json!({ "buffer": 0, "byteOffset": self.data.len(), "byteLength": bytes.len() });
-        if let (Some(t), Some(o)) = (target, v.as_object_mut()) {
-            o.insert("target".into(), t.into());
-        }
+        self.align();
+        let view = Obj::new()
+            .set("buffer", 0)
+            .set("byteOffset", self.data.len())
+            .set("byteLength", bytes.len())
+            .opt("target", target);
         self.data.extend_from_slice(bytes);
-        self.views.push(v);
+        self.views.push(view.done());
         Some(self.views.len() - 1)
     }
 }
 
-fn le_bytes<T: Copy, const N: usize>(
+fn le_bytes<T, const N: usize>(
     items: impl IntoIterator<Item = T>,
     f: impl Fn(T) -> [u8; N],
 ) -> Vec<u8> {
@@ -58,10 +87,161 @@ fn display_f32(x: f64) -> f32 {
     }
 }
 
-fn opt_insert(o: &mut Map<String, Value>, key: &str, v: Option<Value>) {
-    if let Some(v) = v {
-        o.insert(key.into(), v);
+/// The glTF objects that display the model.
+#[derive(Default)]
+struct Display {
+    accessors: Vec<Value>,
+    materials: Vec<Value>,
+    meshes: Vec<Value>,
+    /// The mesh index of each part, `None` for a part with nothing to draw.
+    part_mesh: Vec<Option<usize>>,
+}
+
+fn material(kind: PartKind) -> Value {
+    let (colour, blend) = kind_colour(kind);
+    let pbr = json!({ "baseColorFactor": colour, "metallicFactor": 0.0, "roughnessFactor": 0.7 });
+    Obj::new()
+        .set("name", kind.name())
+        .set("pbrMetallicRoughness", pbr)
+        .set("doubleSided", true)
+        .opt("alphaMode", blend.then_some("BLEND"))
+        .done()
+}
+
+/// POSITION and NORMAL over every node, one mesh per part with something to draw, one material per
+/// part kind drawn.
+fn display(model: &FeModel, surfaces: &[PartSurface], bin: &mut Bin) -> Display {
+    let mut out = Display {
+        part_mesh: vec![None; model.parts.len()],
+        ..Display::default()
+    };
+    let n = model.nodes.len();
+    let positions = model.positions();
+    let pos32: Vec<[f32; 3]> = positions.iter().map(|p| p.map(display_f32)).collect();
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in &pos32 {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
     }
+    let normals = node_normals(&positions, surfaces);
+    let pos_view = bin.view(
+        &le_bytes(pos32.into_iter().flatten(), f32::to_le_bytes),
+        Some(ARRAY_BUFFER),
+    );
+    let nrm_view = bin.view(
+        &le_bytes(normals.into_iter().flatten(), f32::to_le_bytes),
+        Some(ARRAY_BUFFER),
+    );
+    let (Some(pos_view), Some(nrm_view)) = (pos_view, nrm_view) else {
+        return out; // No nodes: nothing to draw.
+    };
+    out.accessors.push(json!({
+        "bufferView": pos_view, "componentType": FLOAT, "count": n, "type": "VEC3",
+        "min": lo.map(f64::from), "max": hi.map(f64::from),
+    }));
+    out.accessors.push(
+        json!({ "bufferView": nrm_view, "componentType": FLOAT, "count": n, "type": "VEC3" }),
+    );
+
+    let drawn = |s: &PartSurface| !s.triangles.is_empty() || !s.lines.is_empty();
+    let mut kinds: Vec<PartKind> = model
+        .parts
+        .iter()
+        .zip(surfaces)
+        .filter(|(_, s)| drawn(s))
+        .map(|(p, _)| p.kind)
+        .collect();
+    kinds.sort_unstable();
+    kinds.dedup();
+    out.materials = kinds.iter().map(|&k| material(k)).collect();
+
+    let mut indices: Vec<u8> = Vec::new();
+    let mut ranges: Vec<(usize, usize)> = Vec::new(); // (byte offset, count) per index accessor
+    for ((part, s), mesh) in model.parts.iter().zip(surfaces).zip(&mut out.part_mesh) {
+        let material = kinds.iter().position(|&k| k == part.kind);
+        let mut primitives = Vec::new();
+        let triangles = s.triangles.iter().flatten().copied().collect::<Vec<u32>>();
+        let lines = s.lines.iter().flatten().copied().collect::<Vec<u32>>();
+        for (mode, flat) in [(TRIANGLES, triangles), (LINES, lines)] {
+            if flat.is_empty() {
+                continue;
+            }
+            let accessor = 2 + ranges.len();
+            ranges.push((indices.len(), flat.len()));
+            indices.extend(le_bytes(flat, u32::to_le_bytes));
+            primitives.push(
+                Obj::new()
+                    .set("attributes", json!({ "POSITION": 0, "NORMAL": 1 }))
+                    .set("indices", accessor)
+                    .opt("material", material)
+                    .set("mode", mode)
+                    .done(),
+            );
+        }
+        if !primitives.is_empty() {
+            let name = if part.title.is_empty() {
+                format!("part {}", part.id)
+            } else {
+                part.title.clone()
+            };
+            out.meshes
+                .push(json!({ "name": name, "primitives": primitives }));
+            *mesh = Some(out.meshes.len() - 1);
+        }
+    }
+    if let Some(view) = bin.view(&indices, Some(ELEMENT_ARRAY_BUFFER)) {
+        for (offset, count) in ranges {
+            out.accessors.push(json!({
+                "bufferView": view, "byteOffset": offset, "componentType": UNSIGNED_INT, "count": count,
+                "type": "SCALAR",
+            }));
+        }
+    }
+    out
+}
+
+/// The binary FE arrays: `nodes` and `elements` of `asset.extras.repose`.
+fn fe_arrays(model: &FeModel, bin: &mut Bin) -> (Value, Value) {
+    let nodes = &model.nodes;
+    let el = &model.elements;
+    let nodes_obj = Obj::new()
+        .set("count", nodes.len())
+        .opt(
+            "ids",
+            bin.view(
+                &le_bytes(nodes.iter().map(|x| x.id), u64::to_le_bytes),
+                None,
+            ),
+        )
+        .opt(
+            "positions",
+            bin.view(
+                &le_bytes(nodes.iter().flat_map(|x| x.pos), f64::to_le_bytes),
+                None,
+            ),
+        );
+    let kinds: Vec<u8> = el.iter().map(|e| kind_code(e.kind)).collect();
+    let elements_obj = Obj::new()
+        .set("count", el.len())
+        .opt(
+            "ids",
+            bin.view(&le_bytes(el.iter().map(|e| e.id), u64::to_le_bytes), None),
+        )
+        .opt(
+            "parts",
+            bin.view(&le_bytes(el.iter().map(|e| e.part), u64::to_le_bytes), None),
+        )
+        .opt("kinds", bin.view(&kinds, None))
+        .opt(
+            "nodes",
+            bin.view(
+                &le_bytes(el.iter().flat_map(|e| e.nodes), u64::to_le_bytes),
+                None,
+            ),
+        );
+    (nodes_obj.done(), elements_obj.done())
 }
 
 fn section_kind_name(k: SectionKind) -> &'static str {
@@ -72,283 +252,140 @@ fn section_kind_name(k: SectionKind) -> &'static str {
     }
 }
 
-/// Write a model as FE-glTF (GLB). Deterministic: the same model gives the same bytes.
-pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
-    let n = model.nodes.len();
-    if u32::try_from(n).is_err() {
-        return Err(FeGltfError::TooLarge {
-            what: "node index range",
-            bytes: n,
-        });
-    }
-    let surfaces = part_surfaces(model);
-    let positions = model.positions();
-    let mut bin = Bin::default();
-    let mut accessors: Vec<Value> = Vec::new();
-
-    // Display data: positions, normals, one index range per primitive.
-    let pos32: Vec<[f32; 3]> = positions.iter().map(|p| p.map(display_f32)).collect();
-    let mut lo = [f32::MAX; 3];
-    let mut hi = [f32::MIN; 3];
-    for p in &pos32 {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let normals = node_normals(&positions, &surfaces);
-    let pos_view = bin.view(
-        &le_bytes(pos32.iter().flatten().copied(), f32::to_le_bytes),
-        Some(ARRAY_BUFFER),
-    );
-    let nrm_view = bin.view(
-        &le_bytes(normals.iter().flatten().copied(), f32::to_le_bytes),
-        Some(ARRAY_BUFFER),
-    );
-    let attributes = match (pos_view, nrm_view) {
-        (Some(pv), Some(nv)) => {
-            accessors.push(json!({
-                "bufferView": pv, "componentType": FLOAT, "count": n, "type": "VEC3",
-                "min": lo.map(f64::from), "max": hi.map(f64::from),
-            }));
-            accessors.push(
-                json!({ "bufferView": nv, "componentType": FLOAT, "count": n, "type": "VEC3" }),
-            );
-            Some(json!({ "POSITION": 0, "NORMAL": 1 }))
-        }
-        _ => None,
-    };
-
-    let mut kinds_used: Vec<PartKind> = model
-        .parts
-        .iter()
-        .zip(&surfaces)
-        .filter(|(_, s)| !s.triangles.is_empty() || !s.lines.is_empty())
-        .map(|(p, _)| p.kind)
-        .collect();
-    kinds_used.sort_unstable();
-    kinds_used.dedup();
-    let materials: Vec<Value> = kinds_used
-        .iter()
-        .map(|&k| {
-            let (colour, blend) = kind_colour(k);
-            let mut m = json!({
-                "name": k.name(),
-                "pbrMetallicRoughness": { "baseColorFactor": colour, "metallicFactor": 0.0, "roughnessFactor": 0.7 },
-                "doubleSided": true,
-            });
-            if let (true, Some(o)) = (blend, m.as_object_mut()) {
-                o.insert("alphaMode".into(), "BLEND".into());
-            }
-            m
-        })
-        .collect();
-
-    let mut indices: Vec<u8> = Vec::new();
-    let mut index_accessors: Vec<(usize, usize)> = Vec::new(); // (byte offset, count)
-    let mut meshes: Vec<Value> = Vec::new();
-    let mut part_mesh: Vec<Option<usize>> = Vec::with_capacity(model.parts.len());
-    for (part, s) in model.parts.iter().zip(&surfaces) {
-        let Some(attributes) = &attributes else {
-            part_mesh.push(None);
-            continue;
-        };
-        let material = kinds_used.iter().position(|&k| k == part.kind);
-        let mut primitives = Vec::new();
-        for (mode, flat) in [
-            (
-                TRIANGLES,
-                s.triangles.iter().flatten().copied().collect::<Vec<u32>>(),
-            ),
-            (LINES, s.lines.iter().flatten().copied().collect()),
-        ] {
-            if flat.is_empty() {
-                continue;
-            }
-            let accessor = 2 + index_accessors.len();
-            index_accessors.push((indices.len(), flat.len()));
-            indices.extend(le_bytes(flat, u32::to_le_bytes));
-            primitives.push(json!({ "attributes": attributes, "indices": accessor, "material": material, "mode": mode }));
-        }
-        if primitives.is_empty() {
-            part_mesh.push(None);
-        } else {
-            let name = if part.title.is_empty() {
-                format!("part {}", part.id)
-            } else {
-                part.title.clone()
-            };
-            meshes.push(json!({ "name": name, "primitives": primitives }));
-            part_mesh.push(Some(meshes.len() - 1));
-        }
-    }
-    if let Some(iv) = bin.view(&indices, Some(ELEMENT_ARRAY_BUFFER)) {
-        for (offset, count) in index_accessors {
-            accessors.push(json!({
-                "bufferView": iv, "byteOffset": offset, "componentType": UNSIGNED_INT, "count": count, "type": "SCALAR",
-            }));
-        }
-    }
-
-    // The exact FE data.
-    let node_ids = bin.view(
-        &le_bytes(model.nodes.iter().map(|x| x.id), u64::to_le_bytes),
-        None,
-    );
-    let node_pos = bin.view(
-        &le_bytes(positions.iter().flatten().copied(), f64::to_le_bytes),
-        None,
-    );
-    let el = &model.elements;
-    let el_ids = bin.view(&le_bytes(el.iter().map(|e| e.id), u64::to_le_bytes), None);
-    let el_parts = bin.view(&le_bytes(el.iter().map(|e| e.part), u64::to_le_bytes), None);
-    let el_kinds: Vec<u8> = el.iter().map(|e| kind_code(e.kind)).collect();
-    let el_kinds = bin.view(&el_kinds, None);
-    let el_nodes = bin.view(
-        &le_bytes(el.iter().flat_map(|e| e.nodes), u64::to_le_bytes),
-        None,
-    );
-    while !bin.data.len().is_multiple_of(8) {
-        bin.data.push(0);
-    }
-
+/// `asset.extras.repose`: everything of the model that is not in the binary arrays.
+fn repose_json(
+    model: &FeModel,
+    nodes: Value,
+    elements: Value,
+    part_mesh: &[Option<usize>],
+) -> Value {
     let parts: Vec<Value> = model
         .parts
         .iter()
-        .zip(&part_mesh)
+        .zip(part_mesh)
         .map(|(p, mesh)| {
-            let mut v = json!({
-                "id": p.id, "title": p.title, "kind": p.kind.name(), "section": p.section, "material": p.material,
-                "eosid": p.eosid, "hgid": p.hgid, "grav": p.grav, "adpopt": p.adpopt, "tmid": p.tmid,
-            });
-            if let Some(o) = v.as_object_mut() {
-                opt_insert(o, "mesh", mesh.map(Value::from));
-            }
-            v
+            Obj::new()
+                .set("id", p.id)
+                .set("title", p.title.as_str())
+                .set("kind", p.kind.name())
+                .set("section", p.section)
+                .set("material", p.material)
+                .set("eosid", p.eosid)
+                .set("hgid", p.hgid)
+                .set("grav", p.grav)
+                .set("adpopt", p.adpopt)
+                .set("tmid", p.tmid)
+                .opt("mesh", *mesh)
+                .done()
         })
         .collect();
     let sections: Vec<Value> = model
         .sections
         .iter()
         .map(|s| {
-            let mut v = json!({ "id": s.id, "kind": section_kind_name(s.kind), "text": s.text });
-            if let Some(o) = v.as_object_mut() {
-                opt_insert(o, "title", s.title.clone().map(Value::from));
-                opt_insert(o, "elform", s.elform.map(Value::from));
-                opt_insert(o, "thickness", s.thickness.map(f64_value));
-            }
-            v
+            Obj::new()
+                .set("id", s.id)
+                .set("kind", section_kind_name(s.kind))
+                .opt("title", s.title.as_deref())
+                .opt("elform", s.elform)
+                .opt("thickness", s.thickness.map(f64_value))
+                .set("text", s.text.as_str())
+                .done()
         })
         .collect();
-    let mats: Vec<Value> = model
+    let materials: Vec<Value> = model
         .materials
         .iter()
         .map(|m| {
-            let mut v = json!({ "id": m.id, "keyword": m.keyword, "text": m.text });
-            if let Some(o) = v.as_object_mut() {
-                opt_insert(o, "title", m.title.clone().map(Value::from));
-                opt_insert(o, "density", m.density.map(f64_value));
-                opt_insert(o, "youngs_modulus", m.youngs_modulus.map(f64_value));
-                opt_insert(o, "poisson_ratio", m.poisson_ratio.map(f64_value));
-            }
-            v
+            Obj::new()
+                .set("id", m.id)
+                .set("keyword", m.keyword.as_str())
+                .opt("title", m.title.as_deref())
+                .opt("density", m.density.map(f64_value))
+                .opt("youngs_modulus", m.youngs_modulus.map(f64_value))
+                .opt("poisson_ratio", m.poisson_ratio.map(f64_value))
+                .set("text", m.text.as_str())
+                .done()
         })
         .collect();
-    let set =
-        |id: u64, title: &Option<String>, attributes: &[f64; 4], key: &str, members: &[u64]| {
-            let mut v = json!({ "id": id, "attributes": attributes.map(f64_value), key: members });
-            if let Some(o) = v.as_object_mut() {
-                opt_insert(o, "title", title.clone().map(Value::from));
-            }
-            v
-        };
+    let set = |id: u64, title: Option<&str>, attributes: &[f64; 4], key: &str, members: &[u64]| {
+        Obj::new()
+            .set("id", id)
+            .opt("title", title)
+            .set("attributes", attributes.map(f64_value).to_vec())
+            .set(key, members)
+            .done()
+    };
     let node_sets: Vec<Value> = model
         .node_sets
         .iter()
-        .map(|s| set(s.id, &s.title, &s.attributes, "nodes", &s.nodes))
+        .map(|s| set(s.id, s.title.as_deref(), &s.attributes, "nodes", &s.nodes))
         .collect();
     let part_sets: Vec<Value> = model
         .part_sets
         .iter()
-        .map(|s| set(s.id, &s.title, &s.attributes, "parts", &s.parts))
+        .map(|s| set(s.id, s.title.as_deref(), &s.attributes, "parts", &s.parts))
         .collect();
     let verbatim: Vec<Value> = model
         .verbatim
         .iter()
         .map(|b| json!({ "keyword": b.keyword, "text": b.text }))
         .collect();
+    Obj::new()
+        .set("version", FORMAT_VERSION)
+        .opt("title", model.title.as_deref())
+        .set("nodes", nodes)
+        .set("elements", elements)
+        .set("parts", parts)
+        .set("sections", sections)
+        .set("materials", materials)
+        .set("node_sets", node_sets)
+        .set("part_sets", part_sets)
+        .set("verbatim", verbatim)
+        .done()
+}
 
-    let mut nodes_obj = json!({ "count": n });
-    let mut elements_obj = json!({ "count": el.len() });
-    for (obj, entries) in [
-        (
-            &mut nodes_obj,
-            vec![("ids", node_ids), ("positions", node_pos)],
-        ),
-        (
-            &mut elements_obj,
-            vec![
-                ("ids", el_ids),
-                ("parts", el_parts),
-                ("kinds", el_kinds),
-                ("nodes", el_nodes),
-            ],
-        ),
-    ] {
-        if let Some(o) = obj.as_object_mut() {
-            for (key, view) in entries {
-                opt_insert(o, key, view.map(Value::from));
-            }
-        }
+/// Write a model as FE-glTF (GLB). Deterministic: the same model gives the same bytes. Fails only for
+/// models beyond glTF's limits (2^32 - 1 nodes, a 4 GiB file).
+pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
+    if u32::try_from(model.nodes.len()).map_or(true, |n| n == u32::MAX) {
+        return Err(FeGltfError::TooLarge {
+            what: "node index range",
+            bytes: model.nodes.len(),
+        });
     }
-    let mut repose = json!({
-        "version": FORMAT_VERSION, "nodes": nodes_obj, "elements": elements_obj, "parts": parts,
-        "sections": sections, "materials": mats, "node_sets": node_sets, "part_sets": part_sets, "verbatim": verbatim,
-    });
-    if let Some(o) = repose.as_object_mut() {
-        opt_insert(o, "title", model.title.clone().map(Value::from));
-    }
+    let surfaces = part_surfaces(model);
+    let mut bin = Bin::default();
+    let display = display(model, &surfaces, &mut bin);
+    let (nodes, elements) = fe_arrays(model, &mut bin);
+    bin.align();
+    let repose = repose_json(model, nodes, elements, &display.part_mesh);
 
-    // Scene: a root node that turns the model frame (Z up, mm) into glTF's (Y up, m), one child per mesh.
+    // A root node turns the model frame (Z up, mm) into glTF's (Y up, m); one child per mesh.
     let half = std::f64::consts::FRAC_1_SQRT_2;
-    let mut gltf_nodes = vec![json!({
-        "name": model.title.clone().unwrap_or_else(|| "repose model".into()),
-        "rotation": [-half, 0.0, 0.0, half],
-        "scale": [0.001, 0.001, 0.001],
-    })];
-    for (i, mesh) in meshes.iter().enumerate() {
-        gltf_nodes.push(json!({ "name": mesh.get("name"), "mesh": i }));
+    let children: Vec<usize> = (1..=display.meshes.len()).collect();
+    let root = Obj::new()
+        .set("name", model.title.as_deref().unwrap_or("repose model"))
+        .set("rotation", vec![-half, 0.0, 0.0, half])
+        .set("scale", vec![0.001, 0.001, 0.001])
+        .opt("children", (!children.is_empty()).then_some(children))
+        .done();
+    let mut nodes = vec![root];
+    for (i, mesh) in display.meshes.iter().enumerate() {
+        nodes.push(json!({ "name": mesh.get("name"), "mesh": i }));
     }
-    if let Some(o) = gltf_nodes.first_mut().and_then(Value::as_object_mut) {
-        if !meshes.is_empty() {
-            o.insert(
-                "children".into(),
-                (1..=meshes.len()).collect::<Vec<_>>().into(),
-            );
-        }
-    }
-
-    let mut doc = json!({
-        "asset": { "version": "2.0", "generator": "repose FE-glTF", "extras": { "repose": repose } },
-        "scene": 0,
-        "scenes": [{ "nodes": [0] }],
-        "nodes": gltf_nodes,
-    });
-    if let Some(o) = doc.as_object_mut() {
-        for (key, list) in [
-            ("meshes", meshes),
-            ("materials", materials),
-            ("accessors", accessors),
-            ("bufferViews", bin.views),
-        ] {
-            if !list.is_empty() {
-                o.insert(key.into(), list.into());
-            }
-        }
-        if !bin.data.is_empty() {
-            o.insert("buffers".into(), json!([{ "byteLength": bin.data.len() }]));
-        }
-    }
+    let nonempty = |list: Vec<Value>| (!list.is_empty()).then_some(list);
+    let doc = Obj::new()
+        .set("asset", json!({ "version": "2.0", "generator": "repose FE-glTF", "extras": { "repose": repose } }))
+        .set("scene", 0)
+        .set("scenes", json!([{ "nodes": [0] }]))
+        .set("nodes", nodes)
+        .opt("meshes", nonempty(display.meshes))
+        .opt("materials", nonempty(display.materials))
+        .opt("accessors", nonempty(display.accessors))
+        .opt("bufferViews", nonempty(bin.views))
+        .opt("buffers", (!bin.data.is_empty()).then(|| json!([{ "byteLength": bin.data.len() }])))
+        .done();
     let text = serde_json::to_vec(&doc)?;
     glb::assemble(&text, &bin.data)
 }
