@@ -183,6 +183,27 @@ fn every_kind() -> FeModel {
     }
 }
 
+/// Everything a display must survive: non-finite and out-of-f32-range coordinates, a duplicate
+/// node id, a dangling node, an inverted and a degenerate hex, an element of an undefined part.
+fn awkward() -> FeModel {
+    let mut m = every_kind();
+    m.nodes[0].pos = [1e300, f64::NAN, f64::NEG_INFINITY];
+    m.nodes[1].pos = [1e-320, -0.0, 3.5e38];
+    m.nodes.push(Node {
+        id: 3,
+        pos: [5.0, 5.0, 5.0],
+    });
+    m.elements
+        .push(element(7, 1, ElementKind::Tri3, &[1, 2, 12345]));
+    m.elements
+        .push(element(8, 2, ElementKind::Hex8, &[5, 6, 7, 8, 1, 2, 3, 4]));
+    m.elements
+        .push(element(9, 2, ElementKind::Hex8, &[1, 2, 3, 4, 5, 5, 8, 8]));
+    m.elements
+        .push(element(10, 77, ElementKind::Quad4, &[1, 2, 3, 4]));
+    m
+}
+
 /// Two unit hexes side by side along x (a 2x1x1 block), one part.
 fn two_hexes() -> FeModel {
     let mut nodes = Vec::new();
@@ -298,6 +319,17 @@ fn non_finite_values_round_trip() {
     let back = read_glb(&write_glb(&m).expect("writes")).expect("reads");
     assert_eq!(back.nodes[1].pos[0].to_bits(), f64::NAN.to_bits());
     assert!(back.materials[0].density.is_some_and(f64::is_nan));
+}
+
+#[test]
+fn awkward_model_round_trips() {
+    let m = awkward();
+    let back = read_glb(&write_glb(&m).expect("writes")).expect("reads");
+    // NaN != NaN, so compare the debug text and the coordinate bits.
+    assert_eq!(format!("{back:?}"), format!("{m:?}"));
+    for (a, b) in m.nodes.iter().zip(&back.nodes) {
+        assert_eq!(a.pos.map(f64::to_bits), b.pos.map(f64::to_bits));
+    }
 }
 
 #[test]
@@ -826,6 +858,7 @@ fn khronos_validator_reports_no_errors() {
     for (name, bytes) in [
         ("every-kind.glb", write_glb(&every_kind()).expect("writes")),
         ("two-hexes.glb", write_glb(&two_hexes()).expect("writes")),
+        ("awkward.glb", write_glb(&awkward()).expect("writes")),
         ("empty.glb", write_glb(&FeModel::default()).expect("writes")),
         ("foreign.glb", assemble(&foreign_json, &foreign_bin)),
     ] {
@@ -931,4 +964,176 @@ fn viva_shoes_round_trip_and_validate() {
     println!("{report}");
     assert!(ok && report.contains(": 0 errors, 0 warnings"), "{report}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------- random models
+
+fn any_text() -> impl Strategy<Value = String> {
+    prop_oneof![Just(String::new()), "[ -~\n\täé*$]{0,40}".prop_map(|s| s)]
+}
+
+fn any_float() -> impl Strategy<Value = f64> {
+    // Every finite bit pattern, plus the awkward ones; NaN is left out because it breaks `==`.
+    prop_oneof![
+        any::<u64>()
+            .prop_map(f64::from_bits)
+            .prop_filter("not NaN", |x| !x.is_nan()),
+        Just(-0.0),
+        Just(f64::INFINITY),
+        Just(f64::MIN_POSITIVE / 3.0),
+        -1e4..1e4f64,
+    ]
+}
+
+fn any_model() -> impl Strategy<Value = FeModel> {
+    let node =
+        (0u64..40, proptest::array::uniform3(any_float())).prop_map(|(id, pos)| Node { id, pos });
+    let kind = proptest::sample::select(ElementKind::ALL.to_vec());
+    let element = (
+        any::<u64>(),
+        0u64..6,
+        kind,
+        proptest::array::uniform8(0u64..45),
+    )
+        .prop_map(|(id, part, kind, nodes)| Element {
+            id,
+            part,
+            kind,
+            nodes,
+        });
+    let part_kind = proptest::sample::select(PartKind::ALL.to_vec());
+    let part = (
+        0u64..6,
+        any_text(),
+        part_kind,
+        proptest::array::uniform7(any::<u64>()),
+    )
+        .prop_map(|(id, title, kind, f)| Part {
+            id,
+            title,
+            kind,
+            section: f[0],
+            material: f[1],
+            eosid: f[2],
+            hgid: f[3],
+            grav: f[4],
+            adpopt: f[5],
+            tmid: f[6],
+        });
+    let section_kind = proptest::sample::select(vec![
+        SectionKind::Shell,
+        SectionKind::Solid,
+        SectionKind::Beam,
+    ]);
+    let section = (
+        any::<u64>(),
+        section_kind,
+        proptest::option::of(any_text()),
+        proptest::option::of(any::<i64>()),
+        proptest::option::of(any_float()),
+        any_text(),
+    )
+        .prop_map(|(id, kind, title, elform, thickness, text)| Section {
+            id,
+            kind,
+            title,
+            elform,
+            thickness,
+            text,
+        });
+    let material = (
+        any::<u64>(),
+        any_text(),
+        proptest::option::of(any_text()),
+        proptest::array::uniform3(proptest::option::of(any_float())),
+        any_text(),
+    )
+        .prop_map(|(id, keyword, title, p, text)| Material {
+            id,
+            keyword,
+            title,
+            density: p[0],
+            youngs_modulus: p[1],
+            poisson_ratio: p[2],
+            text,
+        });
+    let ids = proptest::collection::vec(any::<u64>(), 0..5);
+    let node_set = (
+        any::<u64>(),
+        proptest::option::of(any_text()),
+        proptest::array::uniform4(any_float()),
+        ids.clone(),
+    )
+        .prop_map(|(id, title, attributes, nodes)| NodeSet {
+            id,
+            title,
+            attributes,
+            nodes,
+        });
+    let part_set = (
+        any::<u64>(),
+        proptest::option::of(any_text()),
+        proptest::array::uniform4(any_float()),
+        ids,
+    )
+        .prop_map(|(id, title, attributes, parts)| PartSet {
+            id,
+            title,
+            attributes,
+            parts,
+        });
+    let verbatim =
+        (any_text(), any_text()).prop_map(|(keyword, text)| VerbatimBlock { keyword, text });
+    (
+        proptest::option::of(any_text()),
+        proptest::collection::vec(node, 0..30),
+        proptest::collection::vec(element, 0..30),
+        proptest::collection::vec(part, 0..5),
+        (
+            proptest::collection::vec(section, 0..3),
+            proptest::collection::vec(material, 0..3),
+            proptest::collection::vec(node_set, 0..3),
+            proptest::collection::vec(part_set, 0..3),
+            proptest::collection::vec(verbatim, 0..3),
+        ),
+    )
+        .prop_map(
+            |(
+                title,
+                nodes,
+                elements,
+                parts,
+                (sections, materials, node_sets, part_sets, verbatim),
+            )| FeModel {
+                title,
+                nodes,
+                elements,
+                parts,
+                sections,
+                materials,
+                node_sets,
+                part_sets,
+                verbatim,
+            },
+        )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Any model, however inconsistent (duplicate ids, dangling nodes, degenerate elements, extreme
+    /// floats), comes back exactly, and the display part stays valid glTF for the gltf crate.
+    #[test]
+    fn any_model_round_trips(m in any_model()) {
+        let glb = write_glb(&m).expect("writes");
+        prop_assert_eq!(read_glb(&glb).expect("reads"), m.clone());
+        prop_assert_eq!(write_glb(&m).expect("writes"), glb.clone());
+        let g = gltf::Gltf::from_slice(&glb).expect("the gltf crate opens it");
+        for mesh in g.meshes() {
+            for p in mesh.primitives() {
+                let r = p.reader(|_| g.blob.as_deref());
+                prop_assert!(r.read_normals().expect("normals").all(|n| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5));
+            }
+        }
+    }
 }

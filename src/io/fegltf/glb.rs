@@ -80,7 +80,7 @@ pub(crate) fn split(bytes: &[u8]) -> Result<Container<'_>, FeGltfError> {
                 return Err(FeGltfError::GlbChunk {
                     index,
                     chunk_type,
-                    reason: "a JSON or BIN chunk appears twice",
+                    reason: "JSON may only be the first chunk and BIN only the second",
                 })
             }
             _ => {} // Unknown chunks are skipped, as glTF requires.
