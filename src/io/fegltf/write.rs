@@ -361,12 +361,12 @@ pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
     bin.align();
     let repose = repose_json(model, nodes, elements, &display.part_mesh);
 
-    // A root node turns the model frame (Z up, mm) into glTF's (Y up, m); one child per mesh.
-    let half = std::f64::consts::FRAC_1_SQRT_2;
+    // A root node turns the model frame (X anterior, Y left, Z up; mm) into glTF's (+Z the front of
+    // the asset, +X its left, +Y up; m): the rotation (x, y, z) -> (y, z, x), and a scale of 1/1000.
     let children: Vec<usize> = (1..=display.meshes.len()).collect();
     let root = Obj::new()
         .set("name", model.title.as_deref().unwrap_or("repose model"))
-        .set("rotation", vec![-half, 0.0, 0.0, half])
+        .set("rotation", vec![-0.5, -0.5, -0.5, 0.5])
         .set("scale", vec![0.001, 0.001, 0.001])
         .opt("children", (!children.is_empty()).then_some(children))
         .done();
