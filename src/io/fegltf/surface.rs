@@ -412,6 +412,59 @@ mod tests {
     }
 
     #[test]
+    fn polygons_collapse_repeated_corners() {
+        assert_eq!(polygon([1, 2, 3, 3]).corners(), [1, 2, 3]);
+        assert_eq!(polygon([4, 1, 2, 4]).corners(), [4, 1, 2]);
+        assert_eq!(polygon([1, 1, 2, 2]).corners(), [1, 2]);
+        assert_eq!(polygon([7, 7, 7, 7]).corners(), [7]);
+        assert_eq!(polygon([1, 2, 3, 4]).key(), polygon([3, 2, 1, 4]).key());
+    }
+
+    #[test]
+    fn a_shared_quad_is_split_alike_from_both_sides() {
+        // The diagonal: the one edge both triangles have.
+        let diagonal = |q: &[u32]| {
+            let mut t = Vec::new();
+            triangulate(q, &mut t);
+            let edges = |t: [u32; 3]| {
+                [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]].map(|mut e| {
+                    e.sort_unstable();
+                    e
+                })
+            };
+            let (a, b) = (edges(t[0]), edges(t[1]));
+            a.into_iter().find(|e| b.contains(e))
+        };
+        // The same face, reversed and starting at another corner, as the neighbour sees it.
+        assert_eq!(diagonal(&[5, 9, 2, 7]), Some([2, 5]));
+        assert_eq!(diagonal(&[9, 5, 7, 2]), Some([2, 5]));
+        assert_eq!(diagonal(&[2, 9, 5, 7]), Some([2, 5]));
+        assert_eq!(diagonal(&[7, 2, 9, 5]), Some([2, 5]));
+    }
+
+    #[test]
+    fn node_index_first_duplicate_wins_dense_and_sparse() {
+        for base in [0u64, 1 << 50] {
+            let m = FeModel {
+                nodes: [1, 2, 1]
+                    .iter()
+                    .map(|&k| Node {
+                        id: base + k,
+                        pos: [0.0; 3],
+                    })
+                    .collect(),
+                ..FeModel::default()
+            };
+            let ix = NodeIndex::new(&m);
+            assert_eq!(matches!(ix, NodeIndex::Dense(_)), base == 0);
+            assert_eq!(
+                (ix.get(base + 1), ix.get(base + 2), ix.get(base + 3)),
+                (Some(0), Some(1), None)
+            );
+        }
+    }
+
+    #[test]
     fn normals_are_unit_and_default_to_z() {
         let mut m = model(ElementKind::Quad4, &CUBE, &[1, 2, 3, 4]);
         m.nodes.push(Node {
