@@ -13,7 +13,14 @@ fn block(n: usize) -> FeModel {
         for j in 0..=n {
             for i in 0..=n {
                 let jitter = ((i * 7 + j * 13 + k * 17) % 11) as f64 * 0.01;
-                m.nodes.push(Node { id: id(i, j, k), pos: [i as f64 * 2.0 + jitter, j as f64 * 2.0, k as f64 * 2.0 - jitter] });
+                m.nodes.push(Node {
+                    id: id(i, j, k),
+                    pos: [
+                        i as f64 * 2.0 + jitter,
+                        j as f64 * 2.0,
+                        k as f64 * 2.0 - jitter,
+                    ],
+                });
             }
         }
     }
@@ -31,12 +38,21 @@ fn block(n: usize) -> FeModel {
                     id(i + 1, j + 1, k + 1),
                     id(i, j + 1, k + 1),
                 ];
-                m.elements.push(Element { id: e, part: 1, kind: ElementKind::Hex8, nodes });
+                m.elements.push(Element {
+                    id: e,
+                    part: 1,
+                    kind: ElementKind::Hex8,
+                    nodes,
+                });
                 e += 1;
             }
         }
     }
-    m.parts.push(Part { id: 1, title: "block".into(), ..Part::default() });
+    m.parts.push(Part {
+        id: 1,
+        title: "block".into(),
+        ..Part::default()
+    });
     m
 }
 
@@ -56,19 +72,37 @@ fn main() {
     let m = block(52);
     println!("model: {} nodes, {} hex8", m.nodes.len(), m.elements.len());
     let (t, deck_bytes) = best(3, || keyword::write_deck(&m, None).expect("writes"));
-    println!("write_deck            {t:8.1} ms  ({:.1} MB)", deck_bytes.len() as f64 / 1e6);
+    println!(
+        "write_deck            {t:8.1} ms  ({:.1} MB)",
+        deck_bytes.len() as f64 / 1e6
+    );
     let mut none = |_: &str| None;
     let (t, deck) = best(3, || {
-        keyword::read_deck("block.k", deck_bytes.clone(), &mut none, &keyword::ReadOptions::default()).expect("reads")
+        keyword::read_deck(
+            "block.k",
+            deck_bytes.clone(),
+            &mut none,
+            &keyword::ReadOptions::default(),
+        )
+        .expect("reads")
     });
     println!("read_deck             {t:8.1} ms");
-    let moved: Vec<[f64; 3]> = m.nodes.iter().map(|n| [n.pos[0] + 0.5, n.pos[1], n.pos[2]]).collect();
+    let moved: Vec<[f64; 3]> = m
+        .nodes
+        .iter()
+        .map(|n| [n.pos[0] + 0.5, n.pos[1], n.pos[2]])
+        .collect();
     let (t, _) = best(3, || deck.write_with_positions(&moved).expect("writes"));
     println!("write_with_positions  {t:8.1} ms  (every node moved)");
-    let (t, _) = best(3, || keyword::write_node_include(&m, Some(&moved)).expect("writes"));
+    let (t, _) = best(3, || {
+        keyword::write_node_include(&m, Some(&moved)).expect("writes")
+    });
     println!("write_node_include    {t:8.1} ms");
     let (t, glb) = best(3, || fegltf::write_glb(&m).expect("writes"));
-    println!("write_glb             {t:8.1} ms  ({:.1} MB)", glb.len() as f64 / 1e6);
+    println!(
+        "write_glb             {t:8.1} ms  ({:.1} MB)",
+        glb.len() as f64 / 1e6
+    );
     let (t, back) = best(3, || fegltf::read_glb(&glb).expect("reads"));
     println!("read_glb              {t:8.1} ms");
     assert_eq!(back.nodes.len(), m.nodes.len());

@@ -9,7 +9,10 @@ use repose::io::keyword::read_model;
 const VIVA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/vivaplus");
 
 fn repose(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_repose")).args(args).output().expect("runs")
+    Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(args)
+        .output()
+        .expect("runs")
 }
 
 fn stdout(o: &Output) -> String {
@@ -59,12 +62,23 @@ fn shoe_deck_to_glb_and_back() {
         let mut loader = |p: &str| std::fs::read(p).ok();
         read_model(&deck, std::fs::read(&deck).expect("deck"), &mut loader).expect("reads")
     };
-    let again = read_model("back.k", std::fs::read(&back).expect("back.k"), &mut no_includes).expect("reads back");
+    let again = read_model(
+        "back.k",
+        std::fs::read(&back).expect("back.k"),
+        &mut no_includes,
+    )
+    .expect("reads back");
     assert_eq!(again.nodes.len(), original.nodes.len());
     for (a, b) in original.nodes.iter().zip(&again.nodes) {
         assert_eq!(a.id, b.id);
         for k in 0..3 {
-            assert!((a.pos[k] - b.pos[k]).abs() < 1e-6, "node {}: {:?} vs {:?}", a.id, a.pos, b.pos);
+            assert!(
+                (a.pos[k] - b.pos[k]).abs() < 1e-6,
+                "node {}: {:?} vs {:?}",
+                a.id,
+                a.pos,
+                b.pos
+            );
         }
     }
     assert_eq!(again.elements, original.elements);
@@ -78,14 +92,25 @@ fn shoe_deck_to_glb_and_back() {
 fn deck_to_deck_is_byte_identical_file_by_file() {
     let dir = temp_dir("k2k");
     let out = dir.join("shoes.k");
-    let o = repose(&["convert", &format!("{VIVA}/vivaplus-shoes-standing.k"), "-o", s(&out)]);
+    let o = repose(&[
+        "convert",
+        &format!("{VIVA}/vivaplus-shoes-standing.k"),
+        "-o",
+        s(&out),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for name in ["vivaplus-82-Shoes-50F_standing_nodes.k", "vivaplus-80-Shoes.k"] {
+    for name in [
+        "vivaplus-82-Shoes-50F_standing_nodes.k",
+        "vivaplus-80-Shoes.k",
+    ] {
         let a = std::fs::read(format!("{VIVA}/{name}")).expect("original");
         let b = std::fs::read(dir.join(name)).expect("written include");
         assert!(a == b, "{name} differs");
     }
-    assert_eq!(std::fs::read(&out).expect("main"), std::fs::read(format!("{VIVA}/vivaplus-shoes-standing.k")).expect("main"));
+    assert_eq!(
+        std::fs::read(&out).expect("main"),
+        std::fs::read(format!("{VIVA}/vivaplus-shoes-standing.k")).expect("main")
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -93,13 +118,34 @@ fn deck_to_deck_is_byte_identical_file_by_file() {
 fn bad_input_gives_one_clear_message_and_a_nonzero_exit() {
     let dir = temp_dir("bad");
     let bad = dir.join("bad.k");
-    std::fs::write(&bad, "*KEYWORD\n*NODE\n       1             0.0             abc\n").expect("write");
+    std::fs::write(
+        &bad,
+        "*KEYWORD\n*NODE\n       1             0.0             abc\n",
+    )
+    .expect("write");
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["info".into(), s(&bad).into()], "bad.k:3: *NODE Y"),
-        (vec!["info".into(), dir.join("missing.k").display().to_string()], "cannot read"),
-        (vec!["info".into(), dir.join("model.txt").display().to_string()], "unknown model format"),
-        (vec!["info".into(), s(&bad).replace("bad.k", "bad.glb")], "cannot read"),
-        (vec!["convert".into(), s(&bad).into(), "-o".into(), dir.join("x.glb").display().to_string()], "bad.k:3"),
+        (
+            vec!["info".into(), dir.join("missing.k").display().to_string()],
+            "cannot read",
+        ),
+        (
+            vec!["info".into(), dir.join("model.txt").display().to_string()],
+            "unknown model format",
+        ),
+        (
+            vec!["info".into(), s(&bad).replace("bad.k", "bad.glb")],
+            "cannot read",
+        ),
+        (
+            vec![
+                "convert".into(),
+                s(&bad).into(),
+                "-o".into(),
+                dir.join("x.glb").display().to_string(),
+            ],
+            "bad.k:3",
+        ),
     ];
     let garbage = dir.join("garbage.glb");
     std::fs::write(&garbage, b"glTF\x02\x00\x00\x00garbage").expect("write");
@@ -112,7 +158,11 @@ fn bad_input_gives_one_clear_message_and_a_nonzero_exit() {
         assert!(!o.status.success(), "{args:?} succeeded");
         assert!(err.contains(expect), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: one message: {err}");
+        assert_eq!(
+            err.trim().lines().count(),
+            1,
+            "{args:?}: one message: {err}"
+        );
     }
     // Refuses to overwrite its own input.
     let o = repose(&["convert", s(&bad), "-o", s(&bad)]);

@@ -111,8 +111,9 @@ pub(crate) fn assemble(json: &[u8], bin: &[u8]) -> Result<Vec<u8>, FeGltfError> 
     pad(&mut bin, 4, 0);
     let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
     let too_large = || FeGltfError::TooLarge {
-        what: "GLB file",
-        bytes: total,
+        what: "bytes in the GLB file",
+        count: total,
+        limit: u32::MAX as usize,
     };
     let total32 = u32::try_from(total).map_err(|_| too_large())?;
     let json32 = u32::try_from(json.len()).map_err(|_| too_large())?;

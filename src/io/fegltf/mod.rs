@@ -45,7 +45,7 @@ pub enum FeGltfError {
         chunk_type: u32,
         reason: &'static str,
     },
-    #[error("the glTF JSON does not parse: {0}")]
+    #[error("glTF JSON: {0}")]
     Json(#[from] serde_json::Error),
     #[error("{path} is missing")]
     Missing { path: String },
@@ -66,8 +66,12 @@ pub enum FeGltfError {
     },
     #[error("{path}: {what} is not supported")]
     Unsupported { path: String, what: &'static str },
-    #[error("the {what} would need {bytes} bytes, more than glTF can address")]
-    TooLarge { what: &'static str, bytes: usize },
+    #[error("the model is too large for glTF: {count} {what}, at most {limit}")]
+    TooLarge {
+        what: &'static str,
+        count: usize,
+        limit: usize,
+    },
 }
 
 /// The code of an element kind in `elements.kinds` (one byte each).

@@ -350,8 +350,9 @@ fn repose_json(
 pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
     if u32::try_from(model.nodes.len()).map_or(true, |n| n == u32::MAX) {
         return Err(FeGltfError::TooLarge {
-            what: "node index range",
-            bytes: model.nodes.len(),
+            what: "nodes",
+            count: model.nodes.len(),
+            limit: u32::MAX as usize - 1,
         });
     }
     let surfaces = part_surfaces(model);
