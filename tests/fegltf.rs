@@ -904,6 +904,47 @@ fn viva_shoes() -> FeModel {
     repose::io::keyword::read_model(&path, bytes, &mut loader).expect("the shoe deck reads")
 }
 
+#[test]
+fn other_viva_decks_round_trip_and_validate() {
+    let dir = temp_dir("viva-other");
+    let mut files = Vec::new();
+    let names = [
+        "vivaplus-materials.k",
+        "vivaplus-joints.k",
+        "vivaplus-50F-standing_reference_points.k",
+    ];
+    for name in names {
+        let path = format!("{VIVA}/{name}");
+        let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        let mut no_includes = |_: &str| None;
+        let m = repose::io::keyword::read_model(&path, bytes, &mut no_includes).expect("reads");
+        let glb = write_glb(&m).expect("writes");
+        assert_eq!(read_glb(&glb).expect("reads"), m, "{name}");
+        let out = dir.join(name.replace(".k", ".glb"));
+        std::fs::write(&out, &glb).expect("write temp file");
+        files.push(out);
+    }
+    let (ok, report) = validate(&files);
+    println!("{report}");
+    assert!(ok, "{report}");
+    assert_eq!(
+        report.matches(": 0 errors, 0 warnings").count(),
+        names.len(),
+        "{report}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unknown_extras_keys_are_ignored() {
+    let m = every_kind();
+    let (mut json, bin) = split(&write_glb(&m).expect("writes"));
+    json["asset"]["extras"]["repose"]["binding"] = json!({ "segments": { "femur_r": [1] } });
+    json["asset"]["extras"]["repose"]["blend_table"] = json!({ "count": 0 });
+    json["asset"]["extras"]["other_tool"] = json!(true);
+    assert_eq!(read_glb(&assemble(&json, &bin)).expect("reads"), m);
+}
+
 /// Volume enclosed by the parts' surfaces, summed over parts.
 fn surface_volume(m: &FeModel) -> f64 {
     let pos = positions(m);
