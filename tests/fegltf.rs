@@ -614,6 +614,19 @@ fn a_gltf_with_a_data_uri_imports() {
 }
 
 #[test]
+fn aliased_accessors_cannot_blow_up_the_import() {
+    let (mut json, bin) = foreign_gltf();
+    let position = json["accessors"][0].clone();
+    json["accessors"] = Value::Array(vec![position; 5000]);
+    let primitives: Vec<Value> = (0..5000)
+        .map(|i| json!({ "attributes": { "POSITION": i } }))
+        .collect();
+    json["meshes"] = json!([{ "primitives": primitives }]);
+    let e = read_glb(&assemble(&json, &bin)).expect_err("budget");
+    assert!(e.to_string().contains("aliased accessors"), "{e}");
+}
+
+#[test]
 fn a_foreign_index_out_of_range_is_an_error_with_its_path() {
     let (json, mut bin) = foreign_gltf();
     bin[64] = 7;

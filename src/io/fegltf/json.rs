@@ -104,6 +104,18 @@ impl<'a> At<'a> {
             .collect())
     }
 
+    /// Item `i` of an array, `None` when there is no such item.
+    pub fn item(&self, i: u64) -> Result<Option<At<'a>>, FeGltfError> {
+        let a = self
+            .v
+            .as_array()
+            .ok_or_else(|| type_err(&self.path, "an array"))?;
+        Ok(usize::try_from(i).ok().and_then(|k| a.get(k)).map(|v| At {
+            v,
+            path: format!("{}[{i}]", self.path),
+        }))
+    }
+
     /// An array of non-negative integers (built without a path per item).
     pub fn u64_array(&self) -> Result<Vec<u64>, FeGltfError> {
         let a = self

@@ -50,10 +50,10 @@ fn accessor<'d>(
     components: &[u64],
     ty: &str,
 ) -> Result<Elements<'d>, FeGltfError> {
-    let list = doc.root.get("accessors")?.array()?;
-    let a = usize::try_from(index)
-        .ok()
-        .and_then(|i| list.get(i))
+    let a = doc
+        .root
+        .get("accessors")?
+        .item(index)?
         .ok_or_else(|| invalid(path, format!("accessor {index} does not exist")))?;
     let component = a.get("componentType")?;
     let ct = component.u64()?;
@@ -82,13 +82,10 @@ fn accessor<'d>(
     let view_at = a.get("bufferView")?;
     let view = view_at.u64()?;
     let view_bytes = doc.view_bytes(&view_at.path, view)?;
-    let views = doc.root.get("bufferViews")?.array()?;
-    let stride_at = usize::try_from(view)
-        .ok()
-        .and_then(|i| views.get(i))
-        .map(|v| v.opt("byteStride"))
-        .transpose()?
-        .flatten();
+    let stride_at = match doc.root.get("bufferViews")?.item(view)? {
+        Some(v) => v.opt("byteStride")?,
+        None => None,
+    };
     let elem = size * if ty == "VEC3" { 3 } else { 1 };
     let stride = stride_at.map_or(Ok(elem), |s| s.usize())?;
     let offset = a.opt("byteOffset")?.map_or(Ok(0), |o| o.usize())?;
@@ -119,8 +116,30 @@ fn le_u32(b: &[u8]) -> u32 {
     u32::from_le_bytes(a)
 }
 
+struct Budget {
+    left: usize,
+}
+
+impl Budget {
+    fn spend(&mut self, path: &str, bytes: usize) -> Result<(), FeGltfError> {
+        self.left = self.left.checked_sub(bytes).ok_or_else(|| {
+            invalid(
+                path,
+                "imports far more data than the file holds (aliased accessors)",
+            )
+        })?;
+        Ok(())
+    }
+}
+
 pub(crate) fn import(doc: &Doc) -> Result<FeModel, FeGltfError> {
     let mut model = FeModel::default();
+    // Accessors may alias the same bytes; a budget on what is imported, relative to the data the
+    // file holds, keeps a small file from making the import allocate without bound.
+    let data: usize = doc.buffers.iter().flatten().map(|b| b.len()).sum();
+    let mut budget = Budget {
+        left: data.saturating_mul(4).saturating_add(4096),
+    };
     let mut node_runs: HashMap<u64, (u64, usize)> = HashMap::new(); // accessor -> (first node id - 1, count)
     let meshes = doc
         .root
@@ -143,6 +162,7 @@ pub(crate) fn import(doc: &Doc) -> Result<FeModel, FeGltfError> {
                 Some(&run) => run,
                 None => {
                     let pts = accessor(doc, &pos_at.path, pos_accessor, &[FLOAT], "VEC3")?;
+                    budget.spend(&pos_at.path, pts.count.saturating_mul(12))?;
                     let base = model.nodes.len() as u64;
                     for i in 0..pts.count {
                         let b = pts.get(i);
@@ -167,6 +187,7 @@ pub(crate) fn import(doc: &Doc) -> Result<FeModel, FeGltfError> {
                         &[UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT],
                         "SCALAR",
                     )?;
+                    budget.spend(&ix.path, e.count)?;
                     let mut out = Vec::with_capacity(e.count);
                     for k in 0..e.count {
                         let v = le_u32(e.get(k));
@@ -180,7 +201,10 @@ pub(crate) fn import(doc: &Doc) -> Result<FeModel, FeGltfError> {
                     }
                     out
                 }
-                None => (0..u32::try_from(count).unwrap_or(u32::MAX)).collect(),
+                None => {
+                    budget.spend(&prim.path, count)?;
+                    (0..u32::try_from(count).unwrap_or(u32::MAX)).collect()
+                }
             };
             let part = model.parts.len() as u64 + 1;
             let title = if several {

@@ -47,10 +47,10 @@ impl<'a> Doc<'a> {
             view,
             reason,
         };
-        let views = self.root.get("bufferViews")?.array()?;
-        let v = usize::try_from(view)
-            .ok()
-            .and_then(|i| views.get(i))
+        let v = self
+            .root
+            .get("bufferViews")?
+            .item(view)?
             .ok_or_else(|| err("does not exist"))?;
         let buffer = v.get("buffer")?.usize()?;
         let data = self
