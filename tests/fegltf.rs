@@ -806,11 +806,24 @@ proptest! {
     }
 
     #[test]
-    fn random_json_edits_never_panic(path in 0usize..64, value in prop_oneof![
+    fn random_foreign_mutations_never_panic(
+        edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8),
+    ) {
+        let (json, bin) = foreign_gltf();
+        let mut glb = assemble(&json, &bin);
+        for (at, byte) in edits {
+            let i = at.index(glb.len());
+            glb[i] = byte;
+        }
+        let _ = read_glb(&glb);
+    }
+
+    #[test]
+    fn random_json_edits_never_panic(path in 0usize..400, foreign in any::<bool>(), value in prop_oneof![
         Just(json!(null)), Just(json!(-1)), Just(json!(u64::MAX)), Just(json!("x")), Just(json!([])),
-        Just(json!({})), Just(json!(1e300)), Just(json!(3)),
+        Just(json!({})), Just(json!(1e300)), Just(json!(3)), Just(json!(0)), Just(json!(16)),
     ]) {
-        let (mut json, bin) = split(&write_glb(&every_kind()).expect("writes"));
+        let (mut json, bin) = if foreign { foreign_gltf() } else { split(&write_glb(&every_kind()).expect("writes")) };
         // Replace the path-th scalar or container found in a depth-first walk.
         fn walk(v: &mut Value, n: &mut usize, target: usize, new: &Value) -> bool {
             if *n == target {
