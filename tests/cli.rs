@@ -81,7 +81,13 @@ fn shoe_deck_to_glb_and_back() {
             );
         }
     }
-    assert_eq!(again.elements, original.elements);
+    // A single deck groups elements by keyword (solids, then shells): compare by id.
+    let by_id = |m: &repose::FeModel| {
+        let mut e = m.elements.clone();
+        e.sort_by_key(|e| e.id);
+        e
+    };
+    assert!(by_id(&again) == by_id(&original), "elements differ");
     assert_eq!(again.parts, original.parts);
     assert_eq!(again.materials, original.materials);
     assert_eq!(again.part_sets, original.part_sets);
