@@ -971,6 +971,33 @@ fn unknown_extras_keys_are_ignored() {
     assert_eq!(read_glb(&assemble(&json, &bin)).expect("reads"), m);
 }
 
+#[test]
+fn attachments_such_as_a_binding_travel_with_the_model() {
+    let m = every_kind();
+    let mut att = repose::io::fegltf::Attachments::new();
+    att.insert(
+        "binding".into(),
+        json!({ "version": 1, "segments": { "femur_r": { "parts": [1] } } }),
+    );
+    let glb = repose::io::fegltf::write_glb_with(&m, &att).expect("writes");
+    let (back, back_att) = repose::io::fegltf::read_glb_with(&glb).expect("reads");
+    assert_eq!((back, back_att), (m.clone(), att));
+    assert_eq!(
+        repose::io::fegltf::read_glb_with(&write_glb(&m).expect("writes"))
+            .expect("reads")
+            .1
+            .len(),
+        0
+    );
+    let mut clash = repose::io::fegltf::Attachments::new();
+    clash.insert("nodes".into(), json!([]));
+    let e = repose::io::fegltf::write_glb_with(&m, &clash).expect_err("reserved key");
+    assert!(
+        e.to_string().starts_with("asset.extras.repose.nodes"),
+        "{e}"
+    );
+}
+
 /// Volume enclosed by the parts' surfaces, summed over parts.
 fn surface_volume(m: &FeModel) -> f64 {
     let pos = positions(m);

@@ -16,14 +16,32 @@ mod read;
 mod surface;
 mod write;
 
-pub use read::read_glb;
+pub use read::{read_glb, read_glb_with};
 pub use surface::{node_normals, part_surfaces, six_signed_volume, PartSurface};
-pub use write::write_glb;
+pub use write::{write_glb, write_glb_with};
 
 use crate::model::{ElementKind, PartKind};
 
 /// The version of the `repose` extras this code writes and reads.
 pub const FORMAT_VERSION: u64 = 1;
+
+/// JSON entries stored beside the model in `asset.extras.repose`, each under its own key: the
+/// `binding` of `docs/binding.md`, say. The keys of the model itself ([`MODEL_KEYS`]) are reserved.
+pub type Attachments = std::collections::BTreeMap<String, serde_json::Value>;
+
+/// The keys of `asset.extras.repose` that hold the model.
+pub const MODEL_KEYS: [&str; 10] = [
+    "version",
+    "title",
+    "nodes",
+    "elements",
+    "parts",
+    "sections",
+    "materials",
+    "node_sets",
+    "part_sets",
+    "verbatim",
+];
 
 /// Errors of reading or writing FE-glTF. `path` fields are JSON paths into the glTF document
 /// (`asset.extras.repose.elements.kinds[12]`, `meshes[0].primitives[1].indices`).

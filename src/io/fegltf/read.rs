@@ -5,7 +5,7 @@ use std::borrow::Cow;
 use serde_json::Value;
 
 use super::json::At;
-use super::{glb, kind_from_code, plain, FeGltfError, FORMAT_VERSION};
+use super::{glb, kind_from_code, plain, Attachments, FeGltfError, FORMAT_VERSION, MODEL_KEYS};
 use crate::model::{
     Element, FeModel, Material, Node, NodeSet, Part, PartKind, PartSet, Section, SectionKind,
     VerbatimBlock,
@@ -73,6 +73,12 @@ impl<'a> Doc<'a> {
 /// from; a file without `asset.extras.repose` is imported as `Tri3` shells, one part per triangle
 /// primitive.
 pub fn read_glb(bytes: &[u8]) -> Result<FeModel, FeGltfError> {
+    read_glb_with(bytes).map(|(model, _)| model)
+}
+
+/// [`read_glb`], and the attachments stored beside the model: every key of `asset.extras.repose`
+/// that is not one of [`MODEL_KEYS`] (none for a plain glTF).
+pub fn read_glb_with(bytes: &[u8]) -> Result<(FeModel, Attachments), FeGltfError> {
     let container = glb::split(bytes)?;
     let value: Value = serde_json::from_slice(container.json)?;
     let doc = Doc::new(&value, container.bin);
@@ -81,10 +87,18 @@ pub fn read_glb(bytes: &[u8]) -> Result<FeModel, FeGltfError> {
         Some(extras) if extras.v.is_object() => extras.opt("repose")?,
         _ => None,
     };
-    match repose {
-        Some(r) => read_repose(&doc, &r),
-        None => plain::import(&doc),
-    }
+    let Some(r) = repose else {
+        return Ok((plain::import(&doc)?, Attachments::new()));
+    };
+    let model = read_repose(&doc, &r)?;
+    let attachments =
+        r.v.as_object()
+            .into_iter()
+            .flatten()
+            .filter(|(k, _)| !MODEL_KEYS.contains(&k.as_str()))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+    Ok((model, attachments))
 }
 
 /// `count` fixed-size records from the bufferView that `obj.key` names (absent when `count` is 0).

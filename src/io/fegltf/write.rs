@@ -4,7 +4,7 @@ use serde_json::{json, Map, Value};
 
 use super::json::f64_value;
 use super::surface::{node_normals, part_surfaces, PartSurface};
-use super::{glb, kind_code, kind_colour, FeGltfError, FORMAT_VERSION};
+use super::{glb, kind_code, kind_colour, Attachments, FeGltfError, FORMAT_VERSION, MODEL_KEYS};
 use crate::model::{FeModel, PartKind, SectionKind};
 
 const FLOAT: u32 = 5126;
@@ -348,6 +348,21 @@ fn repose_json(
 /// Write a model as FE-glTF (GLB). Deterministic: the same model gives the same bytes. Fails only for
 /// models beyond glTF's limits (2^32 - 1 nodes, a 4 GiB file).
 pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
+    write_glb_with(model, &Attachments::new())
+}
+
+/// [`write_glb`] with attachments stored beside the model in `asset.extras.repose` (for instance a
+/// `binding`). A key that is one of [`MODEL_KEYS`] is refused.
+pub fn write_glb_with(model: &FeModel, attachments: &Attachments) -> Result<Vec<u8>, FeGltfError> {
+    if let Some(key) = attachments
+        .keys()
+        .find(|k| MODEL_KEYS.contains(&k.as_str()))
+    {
+        return Err(FeGltfError::Invalid {
+            path: format!("asset.extras.repose.{key}"),
+            reason: "is a key of the model itself, not free for an attachment".into(),
+        });
+    }
     if u32::try_from(model.nodes.len()).map_or(true, |n| n == u32::MAX) {
         return Err(FeGltfError::TooLarge {
             what: "nodes",
@@ -360,7 +375,10 @@ pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
     let display = display(model, &surfaces, &mut bin);
     let (nodes, elements) = fe_arrays(model, &mut bin);
     bin.align();
-    let repose = repose_json(model, nodes, elements, &display.part_mesh);
+    let mut repose = repose_json(model, nodes, elements, &display.part_mesh);
+    if let Value::Object(o) = &mut repose {
+        o.extend(attachments.iter().map(|(k, v)| (k.clone(), v.clone())));
+    }
 
     // A root node turns the model frame (X anterior, Y left, Z up; mm) into glTF's (+Z the front of
     // the asset, +X its left, +Y up; m): the rotation (x, y, z) -> (y, z, x), and a scale of 1/1000.
