@@ -21,7 +21,13 @@ cargo fmt --all -- --check
 step "cargo clippy (warnings denied)"
 cargo clippy --all-targets --locked -- -D warnings
 step "cargo test"
-cargo test --locked
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+cargo test --locked 2>&1 | tee "$log"
+counts=$(awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } } END { print p + 0, f + 0 }' "$log")
+passed=${counts% *}
+failed=${counts#* }
 step "wasm32 build of the library"
 cargo build --lib --locked --target wasm32-unknown-unknown
 step "all checks passed"
+echo "tests: ${passed:-0} passed, ${failed:-0} failed"
