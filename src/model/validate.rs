@@ -223,6 +223,7 @@ pub fn validate(model: &FeModel) -> ValidationReport {
 
     let pos: HashMap<u64, V3> = model.nodes.iter().map(|n| (n.id, n.pos)).collect();
     let parts: HashSet<u64> = model.parts.iter().map(|p| p.id).collect();
+    let mut pts = Vec::with_capacity(8);
     for e in &model.elements {
         if !parts.contains(&e.part) {
             push(
@@ -232,7 +233,7 @@ pub fn validate(model: &FeModel) -> ValidationReport {
                 format!("element {} refers to undefined part {}", e.id, e.part),
             );
         }
-        let mut pts = Vec::with_capacity(8);
+        pts.clear();
         let mut complete = true;
         for &nid in e.node_ids() {
             match pos.get(&nid) {
@@ -260,7 +261,7 @@ pub fn validate(model: &FeModel) -> ValidationReport {
             );
         }
         let ids = e.node_ids();
-        if !duplicates(ids.iter().copied()).is_empty() {
+        if (0..ids.len()).any(|i| ids[i + 1..].contains(&ids[i])) {
             push(
                 FindingKind::RepeatedNode,
                 "element",
