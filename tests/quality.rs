@@ -617,3 +617,75 @@ proptest! {
         check_invariance(kind, &p, &moved, scale)?;
     }
 }
+
+const VIVA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/vivaplus");
+
+/// The real VIVA+ shoe mesh: every element of every kind gets a finite value for every metric that
+/// applies to it, and no element is degenerate or inverted.
+#[test]
+fn vivaplus_shoes_have_finite_quality() {
+    let path = format!("{VIVA}/vivaplus-shoes-standing.k");
+    let bytes = std::fs::read(&path).expect("VIVA+ shoe deck");
+    let mut loader = |p: &str| std::fs::read(p).ok();
+    let model = repose::io::keyword::read_model(&path, bytes, &mut loader).expect("deck reads");
+    assert_eq!(model.nodes.len(), 5298);
+    assert_eq!(
+        model.count(ElementKind::Quad4) + model.count(ElementKind::Tri3),
+        3982
+    );
+    assert_eq!(model.count(ElementKind::Hex8), 1884);
+    assert_eq!(model.count(ElementKind::Penta6), 156);
+    let topo = Topology::new(&model).expect("topology");
+    let report = evaluate(
+        &model,
+        &topo,
+        &model.positions(),
+        &QualityOptions::default(),
+    )
+    .expect("report");
+    assert_eq!(report.elements.len(), model.elements.len());
+    for r in &report.elements {
+        for metric in Metric::ALL {
+            if metric.applies_to(r.kind) {
+                let v = r.value(metric);
+                assert!(
+                    v.is_finite(),
+                    "element {} ({:?}) {}: {v}",
+                    r.id,
+                    r.kind,
+                    metric.name()
+                );
+            }
+        }
+    }
+    assert!(
+        report.overall.degenerate.is_empty(),
+        "{:?}",
+        report.overall.degenerate
+    );
+    // Thirteen sole hexes are twisted in the deck itself: a corner Jacobian is negative although the
+    // volume is positive (VTK gives the same negative scaled Jacobians, e.g. -0.2626 for 4240).
+    let twisted = [
+        4240, 4243, 4297, 4300, 4684, 4687, 4693, 4888, 5182, 5185, 5239, 5242, 5830,
+    ];
+    assert_eq!(report.overall.inverted, twisted);
+    for id in twisted {
+        let r = report
+            .elements
+            .iter()
+            .find(|r| r.id == id)
+            .expect("element");
+        assert!(r.kind == ElementKind::Hex8 && r.quality.measure > 0.0);
+    }
+    let e4240 = report
+        .elements
+        .iter()
+        .find(|r| r.id == 4240)
+        .expect("element 4240");
+    close(e4240.quality.scaled_jacobian, -0.26261498555819274, 1e-12);
+    assert!(
+        report.parts_with_default_material.is_empty(),
+        "every shoe part has an elastic material"
+    );
+    assert!(report.solver_time_step.is_some_and(|dt| dt.value > 0.0));
+}
