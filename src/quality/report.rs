@@ -75,6 +75,27 @@ impl ElementRecord {
             m => m.of(&self.quality),
         }
     }
+
+    /// Every metric's value, in [`Metric::ALL`] order (what the report loops read).
+    pub fn values(&self) -> [f64; Metric::ALL.len()] {
+        let q = &self.quality;
+        [
+            q.warpage_deg,
+            q.aspect_ratio,
+            q.skew_deg,
+            q.jacobian_ratio,
+            q.scaled_jacobian,
+            q.jacobian,
+            q.verdict_aspect_ratio,
+            q.verdict_skew,
+            q.verdict_warpage,
+            q.verdict_face_warpage,
+            q.verdict_face_skew,
+            q.measure,
+            q.characteristic_length,
+            self.time_step,
+        ]
+    }
 }
 
 /// A metric's extreme value and the element where it occurs (the lowest id on ties).
@@ -359,8 +380,7 @@ impl Accumulator {
             self.degenerate.push(r.id);
             return;
         }
-        for (stat, &metric) in self.stats.iter_mut().zip(Metric::ALL.iter()) {
-            let v = r.value(metric);
+        for (stat, v) in self.stats.iter_mut().zip(r.values()) {
             if !v.is_finite() {
                 continue;
             }
@@ -426,28 +446,29 @@ impl Accumulator {
 
 /// Fill every metric's histogram in one pass over the elements.
 fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usize) {
+    // Each metric's low end and bins per unit (0 for a constant metric: every value in bin 0).
     let ranges: Vec<Option<(f64, f64)>> = metrics
         .iter()
-        .map(|s| Some((s.min?.value, s.max?.value)))
+        .map(|s| {
+            let (lo, hi) = (s.min?.value, s.max?.value);
+            Some((lo, if hi > lo { bins as f64 / (hi - lo) } else { 0.0 }))
+        })
         .collect();
     let mut counts = vec![vec![0usize; bins]; metrics.len()];
     for r in elements.iter().filter(|r| !r.quality.degenerate) {
-        for ((s, range), c) in metrics.iter().zip(&ranges).zip(counts.iter_mut()) {
-            let v = r.value(s.metric);
-            if let (Some((lo, hi)), true) = (range, v.is_finite()) {
-                let bin = if hi > lo {
-                    ((v - lo) / (hi - lo) * bins as f64) as usize
-                } else {
-                    0
-                };
-                if let Some(slot) = c.get_mut(bin.min(bins - 1)) {
+        for ((v, range), c) in r.values().into_iter().zip(&ranges).zip(counts.iter_mut()) {
+            if let (Some((lo, scale)), true) = (range, v.is_finite()) {
+                if let Some(slot) = c.get_mut((((v - lo) * scale) as usize).min(bins - 1)) {
                     *slot += 1;
                 }
             }
         }
     }
     for ((s, range), counts) in metrics.iter_mut().zip(ranges).zip(counts) {
-        s.histogram = range.map(|(lo, hi)| Histogram { lo, hi, counts });
+        s.histogram = match (range, s.max) {
+            (Some((lo, _)), Some(max)) => Some(Histogram { lo, hi: max.value, counts }),
+            _ => None,
+        };
     }
 }
 

@@ -37,7 +37,8 @@ pub(crate) struct QuadFace {
     pub twice_area: V3,
 }
 
-#[inline]
+/// Always inlined: its callers use a few of its fields, and the rest then costs nothing.
+#[inline(always)]
 pub(crate) fn quad_face(p: &[V3; 4]) -> QuadFace {
     let edges = [
         sub(p[1], p[0]),
