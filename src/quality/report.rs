@@ -451,7 +451,14 @@ fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usi
         .iter()
         .map(|s| {
             let (lo, hi) = (s.min?.value, s.max?.value);
-            Some((lo, if hi > lo { bins as f64 / (hi - lo) } else { 0.0 }))
+            Some((
+                lo,
+                if hi > lo {
+                    bins as f64 / (hi - lo)
+                } else {
+                    0.0
+                },
+            ))
         })
         .collect();
     let mut counts = vec![vec![0usize; bins]; metrics.len()];
@@ -466,7 +473,11 @@ fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usi
     }
     for ((s, range), counts) in metrics.iter_mut().zip(ranges).zip(counts) {
         s.histogram = match (range, s.max) {
-            (Some((lo, _)), Some(max)) => Some(Histogram { lo, hi: max.value, counts }),
+            (Some((lo, _)), Some(max)) => Some(Histogram {
+                lo,
+                hi: max.value,
+                counts,
+            }),
             _ => None,
         };
     }
