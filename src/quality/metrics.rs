@@ -474,3 +474,133 @@ fn beam(p: &[V3; 2]) -> ElementQuality {
         ..ElementQuality::NAN
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn angle_between_deg(a: V3, b: V3) -> f64 {
+        (dot(a, b) / (norm(a) * norm(b)))
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    }
+
+    #[test]
+    fn right_isosceles_triangle_skew() {
+        // At the 45 degree corners the median meets the opposite edge at atan(2) = 63.43 degrees.
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let want = 90.0 - 2f64.atan().to_degrees();
+        assert!((deg_from_sin(tri_skew_sin(&p)) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn corner_normals_give_the_split_warpage() {
+        // The warpage from corner normals equals the larger angle between the triangle normals of
+        // the two diagonal splits, computed directly.
+        let quads = [
+            [
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.2],
+                [1.1, 0.9, -0.3],
+                [0.1, 1.2, 0.4],
+            ],
+            [
+                [0.0, 0.0, 0.0],
+                [2.0, 0.1, 0.0],
+                [1.7, 1.0, 1.0],
+                [-0.2, 0.8, -0.5],
+            ],
+        ];
+        for p in quads {
+            let split = |a: usize, b: usize, c: usize, d: usize| {
+                let n1 = cross(sub(p[b], p[a]), sub(p[c], p[a]));
+                let n2 = cross(sub(p[c], p[a]), sub(p[d], p[a]));
+                angle_between_deg(n1, n2)
+            };
+            let want = split(0, 1, 2, 3).max(split(1, 2, 3, 0));
+            let got = deg_from_cos(verdict::quad_face(&p).warp_cos);
+            assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn face_divergence_gives_the_volume() {
+        // A parallelepiped: volume = det of its edge vectors.
+        let (a, b, c) = ([2.0, 0.1, 0.0], [0.3, 1.5, 0.2], [0.1, -0.4, 1.2]);
+        let o = [5.0, -3.0, 7.0];
+        let at = |i: f64, j: f64, k: f64| -> V3 {
+            [0, 1, 2].map(|x| o[x] + i * a[x] + j * b[x] + k * c[x])
+        };
+        let p = [
+            at(0.0, 0.0, 0.0),
+            at(1.0, 0.0, 0.0),
+            at(1.0, 1.0, 0.0),
+            at(0.0, 1.0, 0.0),
+            at(0.0, 0.0, 1.0),
+            at(1.0, 0.0, 1.0),
+            at(1.0, 1.0, 1.0),
+            at(0.0, 1.0, 1.0),
+        ];
+        let want = dot(a, cross(b, c));
+        let q = hex(&p);
+        assert!(
+            (q.measure - want).abs() < 1e-12 * want,
+            "{} vs {want}",
+            q.measure
+        );
+        // Its corner Jacobians are all equal.
+        assert!((q.jacobian_ratio - 1.0).abs() < 1e-12);
+        // The wedge that is half of it (LS-DYNA order: quad 0 1 2 3, n5 above 0-1, n6 above 2-3).
+        let w = penta(&[p[0], p[1], p[2], p[3], p[4], p[7]]);
+        assert!(w.measure > 0.0 && w.scaled_jacobian > 0.0 && w.jacobian_ratio > 0.0);
+    }
+
+    #[test]
+    fn wedge_order_map_keeps_a_positive_penta_positive() {
+        let p = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.5, 0.0, 1.0],
+            [0.5, 1.0, 1.0],
+        ];
+        let v = verdict::wedge(&PENTA6_TO_VTK_WEDGE.map(|i| p[i]));
+        assert!(v.jacobian > 0.0 && v.scaled_jacobian > 0.0);
+        assert!(penta(&p).measure > 0.0);
+    }
+
+    #[test]
+    fn applicability_matches_the_values() {
+        let cube: [V3; 8] = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0],
+            [0.0, 1.0, 1.0],
+        ];
+        let cases: [(ElementKind, &[V3]); 6] = [
+            (ElementKind::Hex8, &cube),
+            (
+                ElementKind::Penta6,
+                &[cube[0], cube[1], cube[2], cube[3], cube[4], cube[7]],
+            ),
+            (ElementKind::Tet4, &[cube[0], cube[1], cube[3], cube[4]]),
+            (ElementKind::Quad4, &cube[..4]),
+            (ElementKind::Tri3, &cube[..3]),
+            (ElementKind::Beam2, &cube[..2]),
+        ];
+        for (kind, p) in cases {
+            let q = element_quality(kind, p).expect("corner count");
+            for m in Metric::ALL {
+                if m != Metric::TimeStep {
+                    assert_eq!(m.applies_to(kind), m.of(&q).is_finite(), "{kind:?} {m:?}");
+                }
+            }
+        }
+    }
+}

@@ -508,3 +508,67 @@ impl QualityReport {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_follow_metric_order() {
+        let quality = element_quality(
+            ElementKind::Quad4,
+            &[
+                [0.0, 0.0, 0.0],
+                [2.0, 0.0, 0.0],
+                [2.0, 1.0, 0.3],
+                [0.0, 1.0, 0.0],
+            ],
+        )
+        .expect("corners");
+        let r = ElementRecord {
+            id: 1,
+            part: 1,
+            kind: ElementKind::Quad4,
+            quality,
+            time_step: 0.5,
+        };
+        for (m, v) in Metric::ALL.into_iter().zip(r.values()) {
+            assert!(
+                v == r.value(m) || (v.is_nan() && r.value(m).is_nan()),
+                "{m:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn constant_metric_histogram_uses_the_first_bin() {
+        let quality =
+            element_quality(ElementKind::Beam2, &[[0.0; 3], [1.0, 0.0, 0.0]]).expect("corners");
+        let records: Vec<ElementRecord> = (1..=3)
+            .map(|id| ElementRecord {
+                id,
+                part: 1,
+                kind: ElementKind::Beam2,
+                quality,
+                time_step: 1.0,
+            })
+            .collect();
+        let mut acc = Accumulator::default();
+        for r in &records {
+            acc.add(r, &Thresholds::default());
+        }
+        let mut summary = acc.finish();
+        histograms(&records, &mut summary.metrics, 4);
+        let measure = summary.stats(Metric::Measure).expect("stats");
+        assert_eq!(
+            measure.min.map(|e| e.element),
+            Some(1),
+            "lowest id wins ties"
+        );
+        let h = measure.histogram.as_ref().expect("histogram");
+        assert_eq!(h.counts, vec![3, 0, 0, 0]);
+        assert!(summary
+            .stats(Metric::ScaledJacobian)
+            .is_some_and(|s| s.histogram.is_none()));
+    }
+}

@@ -318,3 +318,56 @@ pub(crate) fn wedge(p: &[V3; 6]) -> Wedge {
         corner_max_abs,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rectangle_quad() {
+        // 2 x 1: scaled Jacobian 1, aspect ratio L_max (sum L) / (4 A) = 2 * 6 / 8, skew 0, flat.
+        let q = quad(&[
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [2.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ]);
+        assert_eq!(
+            (q.scaled_jacobian, q.jacobian, q.aspect_ratio),
+            (1.0, 2.0, 1.5)
+        );
+        assert_eq!((q.face.skew, q.warpage), (0.0, 1.0));
+    }
+
+    #[test]
+    fn brick_hex() {
+        // 3 x 2 x 1 brick: Jacobian 6 at every corner and at the centre (X1 X2 X3 / 64).
+        let (a, b, c) = (3.0, 2.0, 1.0);
+        let p = [
+            [0.0, 0.0, 0.0],
+            [a, 0.0, 0.0],
+            [a, b, 0.0],
+            [0.0, b, 0.0],
+            [0.0, 0.0, c],
+            [a, 0.0, c],
+            [a, b, c],
+            [0.0, b, c],
+        ];
+        let h = hex(&p);
+        assert_eq!((h.jacobian, h.scaled_jacobian, h.skew), (6.0, 1.0, 0.0));
+        assert_eq!((h.corner_min, h.corner_max_abs), (6.0, 6.0));
+    }
+
+    #[test]
+    fn degenerate_sentinels_become_nan() {
+        let t = tri(&[[0.0; 3], [0.0; 3], [0.0; 3]]);
+        assert!(t.scaled_jacobian.is_nan() && t.aspect_ratio.is_nan());
+        let flat = tet(&[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+        ]);
+        assert!(flat.aspect_ratio.is_nan() && flat.jacobian == 0.0);
+    }
+}
