@@ -13,7 +13,8 @@ use crate::model::ElementKind;
 /// Pre-processor convention (LS-PrePost / HyperMesh, the positioning paper's Table I):
 /// - `warpage_deg`: quad: the larger of the angles between the normals of the two triangles of each
 ///   diagonal split; triangle: 0; solid: the largest over its quadrilateral faces (tet: 0).
-/// - `aspect_ratio`: longest edge / shortest edge of the element (identical to Verdict's edge ratio).
+/// - `aspect_ratio`: longest edge / shortest edge of the element: Verdict's edge ratio (VTK 9.7.2's
+///   hex edge ratio differs: it leaves out the four edges n1-n5 .. n4-n8).
 /// - `skew_deg`: quad: 90 - the smaller angle between the lines joining opposite edge midpoints;
 ///   triangle: 90 - the smallest angle between a median and the line joining the midpoints of the
 ///   two edges beside it; solid: the largest over all its faces.
@@ -21,10 +22,13 @@ use crate::model::ElementKind;
 ///   points); 1 for an ideal element, negative when a corner is inverted. Shells use the corner areas
 ///   signed by the normal at the centre; tets and triangles have constant J (1, or -1 inverted).
 ///
-/// Verdict convention (as VTK's vtkMeshQuality computes it, in VTK node order):
+/// Verdict convention (as VTK 9.7's vtkMeshQuality computes it, in VTK node order; penta6 via
+/// [`PENTA6_TO_VTK_WEDGE`]):
 /// - `scaled_jacobian`, `jacobian`: all kinds except beams (triangles have no Verdict Jacobian);
 /// - `verdict_aspect_ratio`: triangle, quad and tet only (Verdict has none for hex and wedge);
-/// - `verdict_skew`: quad and hex only; `verdict_warpage`: quad only (min(...)^3, 1 = flat);
+/// - `verdict_skew`: quad and hex only; `verdict_warpage`: quad only, the variant Verdict's code and
+///   VTK compute, min(n0 . n2, n1 . n3)^3 of the unit corner normals (1 = flat), not the
+///   documentation's 1 - min(...)^3;
 /// - `verdict_face_warpage`, `verdict_face_skew`: hex and penta, the worst Verdict warpage (lowest)
 ///   and skew (highest) over their quadrilateral faces.
 ///
