@@ -194,9 +194,10 @@ pub struct QualityReport {
     pub overall: Summary,
     /// By part id.
     pub parts: Vec<PartSummary>,
-    /// Parts whose time step uses typical values of their kind, with the reason, by part id.
+    /// Parts with elements whose time step uses typical values of their kind (each part's
+    /// `material` says why), by part id.
     pub parts_with_default_material: Vec<u64>,
-    /// Parts with a rigid material (no time step), by part id.
+    /// Parts with elements and a rigid material (no time step), by part id.
     pub rigid_parts: Vec<u64>,
     /// TSSFAC x the smallest element time step, with that element.
     pub solver_time_step: Option<Extreme>,
@@ -309,7 +310,9 @@ pub fn evaluate(
                 props,
             },
             PartMaterial::Rigid { material } => {
-                rigid_parts.push(id);
+                if acc.elements > 0 {
+                    rigid_parts.push(id);
+                }
                 MaterialSource::Rigid { material }
             }
             PartMaterial::Typical {
