@@ -220,16 +220,11 @@ pub(crate) struct Hex {
 
 /// The three principal axes of a hexahedron (Verdict's `calc_hex_efg`).
 fn hex_axes(p: &[V3; 8]) -> [V3; 3] {
-    let s = |i: [usize; 4], j: [usize; 4]| -> V3 {
-        let plus = add(add(p[i[0]], p[i[1]]), add(p[i[2]], p[i[3]]));
-        let minus = add(add(p[j[0]], p[j[1]]), add(p[j[2]], p[j[3]]));
-        sub(plus, minus)
-    };
-    [
-        s([1, 2, 5, 6], [0, 3, 4, 7]),
-        s([2, 3, 6, 7], [0, 1, 4, 5]),
-        s([4, 5, 6, 7], [0, 1, 2, 3]),
-    ]
+    let quad_sum = |a: usize, b: usize, c: usize, d: usize| add(add(p[a], p[b]), add(p[c], p[d]));
+    let (bottom, top) = (quad_sum(0, 1, 2, 3), quad_sum(4, 5, 6, 7));
+    let (front, back) = (quad_sum(0, 1, 4, 5), quad_sum(2, 3, 6, 7));
+    let (left, right) = (quad_sum(0, 3, 4, 7), quad_sum(1, 2, 5, 6));
+    [sub(right, left), sub(back, front), sub(top, bottom)]
 }
 
 /// At each corner: the corner and its three neighbours in the order that gives a positive determinant
