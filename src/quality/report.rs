@@ -368,11 +368,28 @@ struct Accumulator {
     degenerate: Vec<u64>,
 }
 
-#[derive(Clone, Copy, Default)]
+/// Running extremes of one metric; meaningful once `count > 0`.
+#[derive(Clone, Copy)]
 struct Stat {
     count: usize,
-    min: Option<Extreme>,
-    max: Option<Extreme>,
+    min: Extreme,
+    max: Extreme,
+}
+
+impl Default for Stat {
+    fn default() -> Self {
+        Stat {
+            count: 0,
+            min: Extreme {
+                value: f64::INFINITY,
+                element: u64::MAX,
+            },
+            max: Extreme {
+                value: f64::NEG_INFINITY,
+                element: u64::MAX,
+            },
+        }
+    }
 }
 
 impl Accumulator {
@@ -388,27 +405,18 @@ impl Accumulator {
                 continue;
             }
             stat.count += 1;
-            let better = |old: Option<Extreme>, lower: bool| match old {
-                None => true,
-                Some(o) => {
-                    if lower {
-                        v < o.value || (v == o.value && r.id < o.element)
-                    } else {
-                        v > o.value || (v == o.value && r.id < o.element)
-                    }
-                }
-            };
-            if better(stat.min, true) {
-                stat.min = Some(Extreme {
+            let (min, max) = (&mut stat.min, &mut stat.max);
+            if v < min.value || (v == min.value && r.id < min.element) {
+                *min = Extreme {
                     value: v,
                     element: r.id,
-                });
+                };
             }
-            if better(stat.max, false) {
-                stat.max = Some(Extreme {
+            if v > max.value || (v == max.value && r.id < max.element) {
+                *max = Extreme {
                     value: v,
                     element: r.id,
-                });
+                };
             }
         }
         let q = &r.quality;
@@ -435,8 +443,8 @@ impl Accumulator {
                 .map(|(&metric, s)| MetricStats {
                     metric,
                     count: s.count,
-                    min: s.min,
-                    max: s.max,
+                    min: (s.count > 0).then_some(s.min),
+                    max: (s.count > 0).then_some(s.max),
                     histogram: None,
                 })
                 .collect(),
