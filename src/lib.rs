@@ -5,5 +5,6 @@
 
 pub mod io;
 pub mod model;
+pub mod smoothing;
 
 pub use model::FeModel;
