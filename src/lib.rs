@@ -6,5 +6,6 @@
 pub mod io;
 pub mod model;
 pub mod quality;
+pub mod smoothing;
 
 pub use model::FeModel;
