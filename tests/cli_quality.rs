@@ -1,23 +1,17 @@
-//! The `quality` and `sweep` command functions (src/cli/quality.rs), compiled here until the CLI's
-//! command enum wires them.
+//! `repose quality` and `repose sweep` end to end.
 
-#[path = "../src/cli/quality.rs"]
-#[allow(dead_code)]
-mod quality;
+use std::process::{Command, Output};
 
-use clap::Parser;
+use repose::io::keyword::write_deck;
 use repose::model::{Element, ElementKind, FeModel, Node, Part};
 
-#[derive(Parser)]
-struct QualityCli {
-    #[command(flatten)]
-    args: quality::QualityArgs,
-}
+const VIVA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/vivaplus");
 
-#[derive(Parser)]
-struct SweepCli {
-    #[command(flatten)]
-    args: quality::SweepArgs,
+fn repose(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(args)
+        .output()
+        .expect("runs")
 }
 
 fn one_cube() -> FeModel {
@@ -55,53 +49,87 @@ fn one_cube() -> FeModel {
     }
 }
 
-#[test]
-fn quality_parses_its_options_and_writes_csv() {
-    let dir = std::env::temp_dir().join(format!("repose-cli-quality-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let csv = dir.join("q.csv");
-    let cli = QualityCli::try_parse_from([
-        "quality",
-        "model.k",
-        "--csv",
-        csv.to_str().expect("utf-8 path"),
-        "--skew-max",
-        "45",
-    ])
-    .expect("arguments parse");
-    assert_eq!(cli.args.options().thresholds.skew_deg_max, 45.0);
-    quality::run_quality(&cli.args, &one_cube()).expect("quality runs");
-    let text = std::fs::read_to_string(&csv).expect("csv written");
-    let mut lines = text.lines();
-    assert!(lines
-        .next()
-        .is_some_and(|h| h.starts_with("element_id,part_id,kind,")));
-    assert!(lines
-        .next()
-        .is_some_and(|r| r.starts_with("7,1,hex8,0,1,0,1,1,1,")));
-    std::fs::remove_dir_all(&dir).ok();
-    assert!(QualityCli::try_parse_from(["quality", "m.k", "--json", "--csv", "x.csv"]).is_err());
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("repose-cli-quality-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
 }
 
 #[test]
-fn summary_names_defaults_and_extremes() {
-    let model = one_cube();
-    let topo = repose::model::Topology::new(&model).expect("topology");
-    let report = repose::quality::evaluate(&model, &topo, &model.positions(), &Default::default())
-        .expect("report");
-    let text = quality::summary(&report);
+fn quality_summary_and_csv_of_a_unit_cube() {
+    let dir = temp_dir("cube");
+    let deck = dir.join("cube.k");
+    std::fs::write(&deck, write_deck(&one_cube(), None).expect("deck")).expect("write");
+    let csv = dir.join("q.csv");
+    let o = repose(&[
+        "quality",
+        deck.to_str().expect("utf-8"),
+        "--csv",
+        csv.to_str().expect("utf-8"),
+        "--skew-max",
+        "45",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("1 elements: 1 hex8"), "{text}");
     assert!(text.contains("scaled_jacobian"), "{text}");
     assert!(
         text.contains("parts using typical material values"),
         "{text}"
     );
-    assert!(text.contains("no_material_assigned"), "{text}");
+    let rows = std::fs::read_to_string(&csv).expect("csv written");
+    let mut lines = rows.lines();
+    assert!(lines
+        .next()
+        .is_some_and(|h| h.starts_with("element_id,part_id,kind,")));
+    assert!(
+        lines
+            .next()
+            .is_some_and(|r| r.starts_with("7,1,hex8,0,1,0,1,1,1,")),
+        "{rows}"
+    );
+    let o = repose(&[
+        "quality",
+        deck.to_str().expect("utf-8"),
+        "--json",
+        "--csv",
+        "x.csv",
+    ]);
+    assert!(!o.status.success(), "--json and --csv conflict");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn quality_json_of_the_viva_shoes_is_finite_with_parts_and_time_step() {
+    let o = repose(&[
+        "quality",
+        &format!("{VIVA}/vivaplus-shoes-standing.k"),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let text = v.to_string();
+    assert!(
+        !text.contains("NaN") && !text.contains("null,\"element\""),
+        "non-finite values in the report"
+    );
+    assert_eq!(
+        v["parts"].as_array().map(Vec::len),
+        Some(10),
+        "per-part summaries"
+    );
+    let dt = v["solver_time_step"]["value"].as_f64();
+    assert!(
+        dt.is_some_and(|t| t > 0.0 && t.is_finite()),
+        "time step in {}",
+        &text[..text.len().min(400)]
+    );
 }
 
 #[test]
 fn sweep_refuses_until_the_positioner_exists() {
-    let cli = SweepCli::try_parse_from([
+    let o = repose(&[
         "sweep",
         "model.k",
         "--motion",
@@ -112,12 +140,11 @@ fn sweep_refuses_until_the_positioner_exists() {
         "40",
         "--step",
         "10",
-    ])
-    .expect("arguments parse");
-    let err = quality::run_sweep(&cli.args, &one_cube()).expect_err("refused");
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.to_string()
-            .contains("needs the positioner, not yet implemented"),
+        err.contains("needs the positioner, not yet implemented"),
         "{err}"
     );
 }

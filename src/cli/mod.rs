@@ -1,6 +1,7 @@
 //! Subcommands of the `repose` CLI.
 
 mod load;
+mod quality;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +46,10 @@ enum Command {
         #[arg(long)]
         no_includes: bool,
     },
+    /// Mesh quality (pre-processor and Verdict conventions) and explicit time step.
+    Quality(quality::QualityArgs),
+    /// Quality over a range of one motion, in the form of the positioning paper's Table I.
+    Sweep(quality::SweepArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -61,6 +66,10 @@ pub fn main() -> ExitCode {
             json,
             no_includes,
         } => load::info(&file, json, !no_includes),
+        Command::Quality(args) => {
+            load::load(&args.model).and_then(|m| quality::run_quality(&args, &m.model))
+        }
+        Command::Sweep(args) => quality::run_sweep(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,5 +1,4 @@
-//! The `quality` and `sweep` commands. The command enum and model loading are wired in `mod.rs`;
-//! these functions take an already loaded model.
+//! The `quality` and `sweep` commands.
 
 use std::path::PathBuf;
 
@@ -88,7 +87,7 @@ pub fn run_quality(args: &QualityArgs, model: &FeModel) -> Result<()> {
 }
 
 /// Refused until the positioner exists.
-pub fn run_sweep(args: &SweepArgs, _model: &FeModel) -> Result<()> {
+pub fn run_sweep(args: &SweepArgs) -> Result<()> {
     bail!(
         "sweep of {} from {} to {} deg needs the positioner, not yet implemented",
         args.motion,
@@ -100,8 +99,17 @@ pub fn run_sweep(args: &SweepArgs, _model: &FeModel) -> Result<()> {
 fn fmt_extreme(e: Option<repose::quality::Extreme>) -> String {
     e.map_or_else(
         || "-".to_string(),
-        |e| format!("{:.4e} (element {})", e.value, e.element),
+        |e| format!("{} (element {})", number(e.value), e.element),
     )
+}
+
+/// Four decimals in the usual range, scientific notation outside it.
+fn number(v: f64) -> String {
+    if v == 0.0 || (1e-2..1e5).contains(&v.abs()) {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.4e}")
+    }
 }
 
 fn ids(list: &[u64]) -> String {
