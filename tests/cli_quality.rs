@@ -120,6 +120,21 @@ fn quality_json_of_the_viva_shoes_is_finite_with_parts_and_time_step() {
         "per-part summaries"
     );
     let dt = v["solver_time_step"]["value"].as_f64();
+    let elements = v["elements"].as_array().expect("per-element records");
+    assert_eq!(elements.len(), 6022);
+    for e in elements {
+        assert_eq!(e["degenerate"], false, "{e}");
+        for m in [
+            "warpage_deg",
+            "aspect_ratio",
+            "skew_deg",
+            "jacobian_ratio",
+            "scaled_jacobian",
+            "time_step",
+        ] {
+            assert!(e[m].as_f64().is_some_and(f64::is_finite), "{m} of {e}");
+        }
+    }
     assert!(
         dt.is_some_and(|t| t > 0.0 && t.is_finite()),
         "time step in {}",

@@ -13,9 +13,12 @@ use repose::FeModel;
 pub struct QualityArgs {
     /// Input model (.k, .key, .dyn or .glb).
     pub model: PathBuf,
-    /// Print the report as JSON instead of a readable summary.
+    /// Print the report as JSON instead of a readable summary, with one record per element.
     #[arg(long, conflicts_with = "csv")]
     pub json: bool,
+    /// With --json: leave out the per-element records (for very large models).
+    #[arg(long, requires = "json")]
+    pub summary_only: bool,
     /// Write one CSV row per element to FILE (and print the summary).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
@@ -79,11 +82,42 @@ pub fn run_quality(args: &QualityArgs, model: &FeModel) -> Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        let mut v = serde_json::to_value(&report)?;
+        if !args.summary_only {
+            if let Some(obj) = v.as_object_mut() {
+                obj.insert("elements".into(), element_records(&report));
+            }
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print!("{}", summary(&report));
     }
     Ok(())
+}
+
+/// One JSON object per element: ids, kind, every metric that applies and has a value (a metric that
+/// does not apply to the kind, or has no value on a degenerate element, is left out), and the flags.
+fn element_records(report: &QualityReport) -> serde_json::Value {
+    let rows = report
+        .elements
+        .iter()
+        .map(|r| {
+            let mut o = serde_json::Map::new();
+            o.insert("element_id".into(), r.id.into());
+            o.insert("part_id".into(), r.part.into());
+            o.insert("kind".into(), r.kind.name().into());
+            for m in Metric::ALL {
+                let x = r.value(m);
+                if x.is_finite() {
+                    o.insert(m.name().into(), x.into());
+                }
+            }
+            o.insert("inverted".into(), r.quality.is_inverted().into());
+            o.insert("degenerate".into(), r.quality.degenerate.into());
+            serde_json::Value::Object(o)
+        })
+        .collect();
+    serde_json::Value::Array(rows)
 }
 
 /// Refused until the positioner exists.
