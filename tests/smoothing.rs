@@ -93,3 +93,226 @@ fn blend_equals_direct_solve_of_the_posed_displacements() {
         }
     }
 }
+
+mod limb {
+    //! A synthetic leg: two bone cylinders (thigh above, shank below a knee at the origin) inside a
+    //! soft-tissue cylinder, one transitional region at the knee.
+
+    use repose::smoothing::{
+        prepare, Affine, Kriging, PrepareError, PrepareOptions, Region, IDENTITY,
+    };
+
+    pub struct Limb {
+        pub positions: Vec<[f64; 3]>,
+        pub bone: Vec<Option<u32>>,
+    }
+
+    pub fn limb() -> Limb {
+        let mut positions = Vec::new();
+        let mut bone = Vec::new();
+        for k in -30..=30 {
+            let z = k as f64 * 10.0;
+            for ring in 0..=5 {
+                let r = ring as f64 * 10.0;
+                let count = if ring == 0 { 1 } else { 6 * ring };
+                for a in 0..count {
+                    let t = a as f64 / count as f64 * std::f64::consts::TAU + k as f64 * 0.01;
+                    positions.push([r * t.cos(), r * t.sin(), z]);
+                    let is_bone = ring <= 1 && z.abs() >= 20.0;
+                    bone.push(is_bone.then_some(u32::from(z < 0.0)));
+                }
+            }
+        }
+        Limb { positions, bone }
+    }
+
+    pub fn knee(angle_deg: f64) -> Affine {
+        let (s, c) = angle_deg.to_radians().sin_cos();
+        // Flexion about the y axis through the knee centre (the origin).
+        [[c, 0.0, s, 0.0], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, 0.0]]
+    }
+
+    pub fn apply(t: &Affine, x: &[f64; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|r| t[r][0] * x[0] + t[r][1] * x[1] + t[r][2] * x[2] + t[r][3])
+    }
+
+    pub fn region() -> Vec<Region> {
+        vec![Region {
+            name: "knee".into(),
+            centre: [0.0, 0.0, 0.0],
+            radius: 80.0,
+        }]
+    }
+
+    fn close(a: &[f64; 3], b: &[f64; 3], tol: f64) -> bool {
+        (0..3).all(|k| (a[k] - b[k]).abs() <= tol)
+    }
+
+    #[test]
+    fn identity_and_rigid_postures_are_reproduced_exactly() {
+        let l = limb();
+        let p = prepare(
+            &l.positions,
+            &l.bone,
+            2,
+            &region(),
+            &PrepareOptions::default(),
+        )
+        .expect("prepares");
+        assert!(!p.regions[0].nodes.is_empty());
+        let same = p.table.pose(&[IDENTITY, IDENTITY]).expect("poses");
+        assert!(same
+            .iter()
+            .zip(&l.positions)
+            .all(|(a, b)| close(a, b, 1e-9)));
+        let mut t = knee(30.0);
+        t[0][3] = 12.0;
+        t[2][3] = -5.0;
+        let moved = p.table.pose(&[t, t]).expect("poses");
+        assert!(moved
+            .iter()
+            .zip(&l.positions)
+            .all(|(a, b)| close(a, &apply(&t, b), 1e-9)));
+    }
+
+    #[test]
+    fn bones_rigid_outside_rigid_region_equals_direct_kriging() {
+        let l = limb();
+        let p = prepare(
+            &l.positions,
+            &l.bone,
+            2,
+            &region(),
+            &PrepareOptions::default(),
+        )
+        .expect("prepares");
+        let t = [IDENTITY, knee(40.0)];
+        let posed = p.table.pose(&t).expect("poses");
+        for (i, x) in l.positions.iter().enumerate() {
+            let want = apply(&t[p.home[i] as usize], x);
+            if l.bone[i].is_some() || p.region_of[i].is_none() {
+                assert!(
+                    close(&posed[i], &want, 1e-9),
+                    "node {i} should move rigidly"
+                );
+            }
+        }
+        // The region's nodes are exactly what a direct solve with the posed control points gives.
+        let r = &p.regions[0];
+        let k = Kriging::new(&r.control_points, Default::default(), 0.0).expect("factors");
+        let disp: Vec<f64> = r
+            .control_points
+            .iter()
+            .zip(&r.control_segments)
+            .flat_map(|(x, &s)| {
+                let y = apply(&t[s as usize], x);
+                [y[0] - x[0], y[1] - x[1], y[2] - x[2]]
+            })
+            .collect();
+        let fit = k.fit(&disp, 3).expect("fits");
+        for &i in &r.nodes {
+            let x = l.positions[i];
+            let u = k.eval(&fit, &x);
+            assert!(
+                close(&posed[i], &[x[0] + u[0], x[1] + u[1], x[2] + u[2]], 1e-8),
+                "node {i}"
+            );
+        }
+    }
+
+    #[test]
+    fn no_jump_across_the_region_boundary() {
+        let l = limb();
+        let p = prepare(
+            &l.positions,
+            &l.bone,
+            2,
+            &region(),
+            &PrepareOptions::default(),
+        )
+        .expect("prepares");
+        let t = [IDENTITY, knee(40.0)];
+        let posed = p.table.pose(&t).expect("poses");
+        let disp = |i: usize| [0, 1, 2].map(|k| posed[i][k] - l.positions[i][k]);
+        // Nodes one layer apart along the limb (same ring position, z 10 mm apart): the largest change
+        // of displacement across the boundary is no larger than the largest inside the region.
+        let per_layer = l.positions.len() / 61;
+        let mut inside: f64 = 0.0;
+        let mut across: f64 = 0.0;
+        for i in 0..l.positions.len() - per_layer {
+            let j = i + per_layer;
+            let (a, b) = (disp(i), disp(j));
+            let step = (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+            match (p.region_of[i].is_some(), p.region_of[j].is_some()) {
+                (true, true) => inside = inside.max(step),
+                (true, false) | (false, true) if l.bone[i].is_none() && l.bone[j].is_none() => {
+                    across = across.max(step)
+                }
+                _ => {}
+            }
+        }
+        assert!(
+            inside > 0.0 && across <= inside * 1.05,
+            "across {across:.3} mm vs inside {inside:.3} mm"
+        );
+    }
+
+    #[test]
+    fn coincident_nodes_stay_coincident() {
+        let mut l = limb();
+        let twin = l
+            .positions
+            .iter()
+            .position(|x| x[2] == 10.0 && x[0] > 35.0)
+            .expect("a region node");
+        l.positions.push(l.positions[twin]);
+        l.bone.push(None);
+        let p = prepare(
+            &l.positions,
+            &l.bone,
+            2,
+            &region(),
+            &PrepareOptions::default(),
+        )
+        .expect("prepares");
+        let posed = p.table.pose(&[IDENTITY, knee(50.0)]).expect("poses");
+        assert_eq!(posed[twin], posed[posed.len() - 1]);
+    }
+
+    #[test]
+    fn bad_inputs_are_refused() {
+        let l = limb();
+        let opts = PrepareOptions::default();
+        let soft = vec![None; l.positions.len()];
+        assert_eq!(
+            prepare(&l.positions, &soft, 2, &region(), &opts).err(),
+            Some(PrepareError::NoBone)
+        );
+        let mut bad = l.bone.clone();
+        bad[0] = Some(7);
+        assert!(matches!(
+            prepare(&l.positions, &bad, 2, &region(), &opts),
+            Err(PrepareError::BadSegment { node: 0, .. })
+        ));
+        let mut pos = l.positions.clone();
+        pos[3][1] = f64::NAN;
+        assert!(matches!(
+            prepare(&pos, &l.bone, 2, &region(), &opts),
+            Err(PrepareError::NonFinite { node: 3 })
+        ));
+        let r = vec![Region {
+            name: "knee".into(),
+            centre: [0.0; 3],
+            radius: -1.0,
+        }];
+        assert!(matches!(
+            prepare(&l.positions, &l.bone, 2, &r, &opts),
+            Err(PrepareError::BadRegion { .. })
+        ));
+        let p = prepare(&l.positions, &l.bone, 2, &region(), &opts).expect("prepares");
+        assert!(p.table.pose(&[IDENTITY]).is_err());
+        let mut nan = IDENTITY;
+        nan[1][1] = f64::NAN;
+        assert!(p.table.pose(&[IDENTITY, nan]).is_err());
+    }
+}

@@ -1,7 +1,11 @@
-//! Soft-tissue smoothing: local dual kriging and the posture-independent blend vectors.
+//! Soft-tissue smoothing: local dual kriging and the posture-independent blend table.
 
 mod decimate;
 mod kriging;
+mod prepare;
+mod table;
 
 pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
+pub use prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region, RegionSetup};
+pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};
