@@ -1,0 +1,55 @@
+//! Kinesiology: joint definitions (`joints/`), the skeleton evaluated on a model's landmarks,
+//! forward kinematics from a posture to one rigid transform per segment, postures, and the read-back
+//! of anatomical angles from landmarks.
+//!
+//! Frames and units: millimetres; Z up, X anterior, Y to the body's left; angles in degrees in
+//! postures and files, radians inside. Transforms are `world_from_segment`: they take a point of the
+//! segment in the reference posture to its posed position.
+
+mod catalog;
+mod forward;
+mod posture;
+mod readback;
+mod skeleton;
+mod spec;
+
+pub use catalog::Catalog;
+pub use forward::{apply_rigid, Pose};
+pub use posture::{Posture, PostureError, RangeWarning, PRESET_FILES};
+pub use readback::{read_back, ReadBack, ReadBackError};
+pub use skeleton::{
+    Articulation, Axis, Drive, Motion, Segment, Skeleton, SkeletonError, RIGID_ATTACHMENTS,
+    ROOT_SEGMENT,
+};
+pub use spec::{
+    builtin_joints, mirror_name, AxisSpec, Coupling, DirRef, DirectionSpec, Distribution,
+    JointSpec, LevelSpec, MirrorRule, MotionSpec, PointSpec, RangeDeg, RegionSpec, Sides,
+    SpecError, JOINT_FILES, JOINT_FORMAT_VERSION,
+};
+
+use std::collections::BTreeSet;
+
+use crate::anatomy::{AnatomyError, Binding};
+use crate::model::FeModel;
+
+/// Errors of building a skeleton on a model.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelSkeletonError {
+    #[error(transparent)]
+    Anatomy(#[from] AnatomyError),
+    #[error(transparent)]
+    Skeleton(#[from] SkeletonError),
+}
+
+impl Skeleton {
+    /// The skeleton of `model` under `binding`: landmarks evaluated on the model as loaded.
+    pub fn on_model(
+        catalog: &Catalog,
+        model: &FeModel,
+        binding: &Binding,
+    ) -> Result<Skeleton, ModelSkeletonError> {
+        let landmarks = binding.landmarks_on(model)?;
+        let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
+        Ok(Skeleton::build(catalog, &landmarks, &segments)?)
+    }
+}

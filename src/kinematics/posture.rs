@@ -1,0 +1,297 @@
+//! Postures: one angle per motion (degrees, relative to the model's reference posture), as JSON
+//! files (`{"version": 1, "angles": {"knee_r.flexion": 30}}`) and as the page's URL fragment
+//! (`#pose=knee_r.flexion:30,hip_l.abduction:15`).
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use serde_json::{Map, Value};
+
+use super::catalog::Catalog;
+use super::spec::{mirror_name, MirrorRule};
+
+/// The preset postures of `joints/presets/`, by file name.
+pub const PRESET_FILES: [(&str, &str); 6] = [
+    (
+        "reference.json",
+        include_str!("../../joints/presets/reference.json"),
+    ),
+    (
+        "seated_occupant.json",
+        include_str!("../../joints/presets/seated_occupant.json"),
+    ),
+    (
+        "driver.json",
+        include_str!("../../joints/presets/driver.json"),
+    ),
+    (
+        "pedestrian_mid_stride.json",
+        include_str!("../../joints/presets/pedestrian_mid_stride.json"),
+    ),
+    (
+        "brace.json",
+        include_str!("../../joints/presets/brace.json"),
+    ),
+    (
+        "head_turned.json",
+        include_str!("../../joints/presets/head_turned.json"),
+    ),
+];
+
+/// The posture format version.
+pub const POSTURE_VERSION: u64 = 1;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum PostureError {
+    #[error("posture JSON: {0}")]
+    Json(String),
+    #[error("posture: {field}: {reason}")]
+    Field { field: String, reason: String },
+    #[error("posture is version {found}; this reader knows version {POSTURE_VERSION}")]
+    Version { found: String },
+    #[error("unknown motion '{motion}' (`repose joints` lists them)")]
+    UnknownMotion { motion: String },
+    #[error("motion '{motion}' follows {driver} and cannot be set; set {driver} instead")]
+    Coupled { motion: String, driver: String },
+    #[error("motion '{motion}': the angle is not a finite number")]
+    NonFinite { motion: String },
+    #[error("URL fragment: {0}")]
+    Fragment(String),
+}
+
+/// An angle beyond a motion's normal range: allowed, but flagged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RangeWarning {
+    pub motion: String,
+    pub angle_deg: f64,
+    /// The limit passed (signed: -30 for 30 degrees of extension).
+    pub limit_deg: f64,
+    /// The direction's name (`flexion`, `extension`).
+    pub direction: String,
+}
+
+impl fmt::Display for RangeWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} = {} deg is beyond the normal range ({} {} deg)",
+            self.motion,
+            self.angle_deg,
+            self.direction,
+            self.limit_deg.abs()
+        )
+    }
+}
+
+/// A posture: angles in degrees by motion id, relative to the model's reference posture. Sorted, so
+/// every output is deterministic.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Posture {
+    pub description: Option<String>,
+    pub angles_deg: BTreeMap<String, f64>,
+}
+
+impl Posture {
+    pub fn new() -> Self {
+        Posture::default()
+    }
+
+    /// Builder: set one angle.
+    pub fn with(mut self, motion: &str, angle_deg: f64) -> Self {
+        self.angles_deg.insert(motion.to_owned(), angle_deg);
+        self
+    }
+
+    /// Refuse unknown or coupled motions and non-finite angles (naming the motion); return a warning
+    /// for each angle beyond its normal range.
+    pub fn validate(&self, catalog: &Catalog) -> Result<Vec<RangeWarning>, PostureError> {
+        let mut warnings = Vec::new();
+        for (id, &deg) in &self.angles_deg {
+            let m = catalog
+                .motion(id)
+                .ok_or_else(|| PostureError::UnknownMotion { motion: id.clone() })?;
+            if let Some(c) = &m.coupled {
+                return Err(PostureError::Coupled {
+                    motion: id.clone(),
+                    driver: c.to.clone(),
+                });
+            }
+            if !deg.is_finite() {
+                return Err(PostureError::NonFinite { motion: id.clone() });
+            }
+            if let Some(r) = m.range_deg {
+                if deg > r.positive {
+                    warnings.push(RangeWarning {
+                        motion: id.clone(),
+                        angle_deg: deg,
+                        limit_deg: r.positive,
+                        direction: m.positive.clone(),
+                    });
+                } else if deg < -r.negative {
+                    warnings.push(RangeWarning {
+                        motion: id.clone(),
+                        angle_deg: deg,
+                        limit_deg: -r.negative,
+                        direction: m.negative.clone(),
+                    });
+                }
+            }
+        }
+        Ok(warnings)
+    }
+
+    /// Parse and validate a posture file.
+    pub fn from_json(
+        bytes: &[u8],
+        catalog: &Catalog,
+    ) -> Result<(Posture, Vec<RangeWarning>), PostureError> {
+        let v: Value =
+            serde_json::from_slice(bytes).map_err(|e| PostureError::Json(e.to_string()))?;
+        let obj = v.as_object().ok_or_else(|| PostureError::Field {
+            field: "(top level)".into(),
+            reason: "should be an object".into(),
+        })?;
+        for k in obj.keys() {
+            if !matches!(k.as_str(), "version" | "angles" | "description") {
+                return Err(PostureError::Field {
+                    field: k.clone(),
+                    reason: "is not a posture field (version, description, angles)".into(),
+                });
+            }
+        }
+        match obj.get("version") {
+            Some(Value::Number(n)) if n.as_u64() == Some(POSTURE_VERSION) => {}
+            Some(other) => {
+                return Err(PostureError::Version {
+                    found: other.to_string(),
+                })
+            }
+            None => {
+                return Err(PostureError::Field {
+                    field: "version".into(),
+                    reason: "is missing".into(),
+                })
+            }
+        }
+        let description = match obj.get("description") {
+            None | Some(Value::Null) => None,
+            Some(Value::String(s)) => Some(s.clone()),
+            Some(_) => {
+                return Err(PostureError::Field {
+                    field: "description".into(),
+                    reason: "should be a string".into(),
+                })
+            }
+        };
+        let angles = obj
+            .get("angles")
+            .and_then(Value::as_object)
+            .ok_or_else(|| PostureError::Field {
+                field: "angles".into(),
+                reason: "should be an object of motion ids to degrees".into(),
+            })?;
+        let mut p = Posture {
+            description,
+            angles_deg: BTreeMap::new(),
+        };
+        for (id, value) in angles {
+            let deg = match value {
+                Value::Number(n) => n.as_f64().unwrap_or(f64::NAN),
+                // JSON has no NaN or infinity; the strings some writers use for them are refused
+                // with the motion named, as is anything else that is not a number.
+                _ => {
+                    if catalog.motion(id).is_none() {
+                        return Err(PostureError::UnknownMotion { motion: id.clone() });
+                    }
+                    return Err(PostureError::NonFinite { motion: id.clone() });
+                }
+            };
+            p.angles_deg.insert(id.clone(), deg);
+        }
+        let warnings = p.validate(catalog)?;
+        Ok((p, warnings))
+    }
+
+    /// The posture file text (pretty JSON, sorted, with every angle given).
+    pub fn to_json(&self) -> String {
+        let mut angles = Map::new();
+        for (id, &deg) in &self.angles_deg {
+            angles.insert(id.clone(), Value::from(deg));
+        }
+        let mut top = Map::new();
+        top.insert("version".into(), Value::from(POSTURE_VERSION));
+        if let Some(d) = &self.description {
+            top.insert("description".into(), Value::from(d.as_str()));
+        }
+        top.insert("angles".into(), Value::Object(angles));
+        let mut text = serde_json::to_string_pretty(&Value::Object(top)).unwrap_or_default();
+        text.push('\n');
+        text
+    }
+
+    /// The URL fragment: `#pose=` and `id:deg` pairs, degrees rounded to 2 decimals, only motions
+    /// whose rounded angle is not zero, sorted by id.
+    pub fn to_fragment(&self) -> String {
+        let items: Vec<String> = self
+            .angles_deg
+            .iter()
+            .filter_map(|(id, &deg)| {
+                let r = (deg * 100.0).round() / 100.0;
+                (r != 0.0 && r.is_finite()).then(|| format!("{id}:{r}"))
+            })
+            .collect();
+        format!("#pose={}", items.join(","))
+    }
+
+    /// Parse and validate a URL fragment (with or without the leading `#`).
+    pub fn from_fragment(
+        fragment: &str,
+        catalog: &Catalog,
+    ) -> Result<(Posture, Vec<RangeWarning>), PostureError> {
+        let s = fragment.strip_prefix('#').unwrap_or(fragment);
+        let body = s
+            .strip_prefix("pose=")
+            .ok_or_else(|| PostureError::Fragment("it should start with `pose=`".into()))?;
+        let mut p = Posture::new();
+        for item in body.split(',').filter(|i| !i.is_empty()) {
+            let (id, deg) = item.split_once(':').ok_or_else(|| {
+                PostureError::Fragment(format!("'{item}' should be <motion>:<degrees>"))
+            })?;
+            if catalog.motion(id).is_none() {
+                return Err(PostureError::UnknownMotion { motion: id.into() });
+            }
+            let deg: f64 = deg
+                .parse()
+                .map_err(|_| PostureError::NonFinite { motion: id.into() })?;
+            if p.angles_deg.insert(id.to_owned(), deg).is_some() {
+                return Err(PostureError::Fragment(format!("'{id}' is given twice")));
+            }
+        }
+        let warnings = p.validate(catalog)?;
+        Ok((p, warnings))
+    }
+
+    /// The mirror image: left and right swap; a midline motion keeps or negates its angle as its
+    /// joint file says (neck axial rotation to the left becomes rotation to the right).
+    pub fn mirrored(&self, catalog: &Catalog) -> Posture {
+        let angles_deg = self
+            .angles_deg
+            .iter()
+            .map(|(id, &deg)| {
+                let other = mirror_name(id);
+                if other != *id {
+                    (other, deg)
+                } else {
+                    let negate = catalog
+                        .motion(id)
+                        .is_some_and(|m| m.mirror == MirrorRule::Negate);
+                    (other, if negate { -deg } else { deg })
+                }
+            })
+            .collect();
+        Posture {
+            description: self.description.clone(),
+            angles_deg,
+        }
+    }
+}

@@ -1,0 +1,165 @@
+//! Read-back: the anatomical angles of a positioned model, from its landmarks.
+//!
+//! The posture is the one whose forward kinematics best moves the reference landmarks (each riding
+//! on its segment) onto the measured ones: a damped least-squares (Levenberg-Marquardt) fit over
+//! every free motion, starting from zero. For a model posed by this skeleton the fit is exact; for
+//! a model posed elsewhere it is the best rigid-segment explanation, and `rms_mm` says how good.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector, Point3};
+
+use super::posture::Posture;
+use super::skeleton::{Drive, Skeleton};
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ReadBackError {
+    #[error("landmark '{landmark}' rides on segment '{segment}', which is not in the skeleton")]
+    UnknownSegment { landmark: String, segment: String },
+    #[error("no landmark is both in the reference and in the measured model")]
+    NoLandmarks,
+}
+
+/// The result of a read-back.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReadBack {
+    /// Every free motion's angle (degrees, in (-180, 180]).
+    pub posture: Posture,
+    /// Root-mean-square and largest landmark distance left after the fit (mm).
+    pub rms_mm: f64,
+    pub max_mm: f64,
+    pub landmarks_used: usize,
+    /// Motions that no landmark observes (reported as 0).
+    pub unobserved: Vec<String>,
+}
+
+/// Read the posture of `measured` landmark positions relative to `reference` ones; `on_segment`
+/// names the segment each landmark moves with.
+pub fn read_back(
+    skeleton: &Skeleton,
+    reference: &BTreeMap<String, [f64; 3]>,
+    on_segment: &BTreeMap<String, String>,
+    measured: &BTreeMap<String, [f64; 3]>,
+) -> Result<ReadBack, ReadBackError> {
+    let mut used: Vec<(usize, Point3<f64>, Point3<f64>)> = Vec::new();
+    for (name, seg) in on_segment {
+        let (Some(r), Some(m)) = (reference.get(name), measured.get(name)) else {
+            continue;
+        };
+        let s = skeleton
+            .segment_index(seg)
+            .ok_or_else(|| ReadBackError::UnknownSegment {
+                landmark: name.clone(),
+                segment: seg.clone(),
+            })?;
+        used.push((s, Point3::from(*r), Point3::from(*m)));
+    }
+    if used.is_empty() {
+        return Err(ReadBackError::NoLandmarks);
+    }
+    let free: Vec<usize> = (0..skeleton.motions.len())
+        .filter(|&i| skeleton.motions[i].drive == Drive::Free)
+        .collect();
+    let n = free.len();
+    let full = |x: &DVector<f64>| {
+        let mut theta = vec![0.0; skeleton.motions.len()];
+        for (k, &i) in free.iter().enumerate() {
+            theta[i] = x[k];
+        }
+        theta
+    };
+    let residual = |x: &DVector<f64>| {
+        let pose = skeleton.forward_rad(&full(x));
+        let mut r = DVector::zeros(3 * used.len());
+        for (k, (s, p, m)) in used.iter().enumerate() {
+            let q = pose.world_from_segment[*s] * p;
+            for a in 0..3 {
+                r[3 * k + a] = q[a] - m[a];
+            }
+        }
+        r
+    };
+    let jacobian = |x: &DVector<f64>| {
+        let h = 1e-6;
+        let mut j = DMatrix::zeros(3 * used.len(), n);
+        for c in 0..n {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[c] += h;
+            xm[c] -= h;
+            let d = (residual(&xp) - residual(&xm)) / (2.0 * h);
+            j.set_column(c, &d);
+        }
+        j
+    };
+
+    let mut x = DVector::zeros(n);
+    let mut r = residual(&x);
+    let mut cost = r.norm_squared();
+    let mut lambda = 1e-3;
+    for _ in 0..200 {
+        if cost < 1e-20 {
+            break;
+        }
+        let j = jacobian(&x);
+        let a = j.transpose() * &j;
+        let g = j.transpose() * &r;
+        let mut step_taken = None;
+        for _ in 0..20 {
+            let mut m = a.clone();
+            for d in 0..n {
+                m[(d, d)] += lambda * a[(d, d)] + 1e-12;
+            }
+            let Some(chol) = m.cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let delta = chol.solve(&(-&g));
+            let x_new = &x + &delta;
+            let r_new = residual(&x_new);
+            let c_new = r_new.norm_squared();
+            if c_new < cost {
+                x = x_new;
+                r = r_new;
+                cost = c_new;
+                lambda = (lambda * 0.3).max(1e-12);
+                step_taken = Some(delta.amax());
+                break;
+            }
+            lambda *= 10.0;
+        }
+        match step_taken {
+            Some(s) if s > 1e-13 => {}
+            _ => break,
+        }
+    }
+
+    let j = jacobian(&x);
+    let mut posture = Posture::new();
+    let mut unobserved = Vec::new();
+    for (k, &i) in free.iter().enumerate() {
+        let id = &skeleton.motions[i].spec.id;
+        if j.column(k).amax() < 1e-9 {
+            unobserved.push(id.clone());
+        }
+        let mut deg = x[k].to_degrees() % 360.0;
+        if deg > 180.0 {
+            deg -= 360.0;
+        } else if deg <= -180.0 {
+            deg += 360.0;
+        }
+        if deg.abs() < 1e-9 {
+            deg = 0.0;
+        }
+        posture.angles_deg.insert(id.clone(), deg);
+    }
+    let dists: Vec<f64> = (0..used.len())
+        .map(|k| (0..3).map(|a| r[3 * k + a].powi(2)).sum::<f64>().sqrt())
+        .collect();
+    Ok(ReadBack {
+        posture,
+        rms_mm: (cost / used.len() as f64).sqrt(),
+        max_mm: dists.iter().copied().fold(0.0, f64::max),
+        landmarks_used: used.len(),
+        unobserved,
+    })
+}
