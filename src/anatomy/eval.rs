@@ -50,6 +50,43 @@ impl Binding {
         Ok(out)
     }
 
+    /// The segment each landmark moves with: the one segment all its nodes belong to. Landmarks
+    /// on nodes of no segment, or of several, are left out.
+    pub fn landmark_segments(
+        &self,
+        model: &FeModel,
+        nodes: &SegmentNodes,
+    ) -> BTreeMap<String, String> {
+        let index: HashMap<u64, usize> = model
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.id, i))
+            .collect();
+        let of = nodes.segment_of();
+        let mut out = BTreeMap::new();
+        for (name, def) in &self.landmarks {
+            let ids: &[u64] = match def {
+                LandmarkDef::Node(id) => std::slice::from_ref(id),
+                LandmarkDef::Centroid(src) | LandmarkDef::Sphere(src) => {
+                    match node_ids(name, src, model) {
+                        Ok(ids) => ids,
+                        Err(_) => continue,
+                    }
+                }
+            };
+            let mut segs = ids
+                .iter()
+                .map(|id| index.get(id).and_then(|i| of.get(i)).copied());
+            if let Some(Some(first)) = segs.next() {
+                if segs.all(|s| s == Some(first)) {
+                    out.insert(name.clone(), first.to_owned());
+                }
+            }
+        }
+        out
+    }
+
     /// The node indices of every segment: the nodes of the elements of its parts.
     pub fn segment_nodes(&self, model: &FeModel) -> Result<SegmentNodes, AnatomyError> {
         let mut part_segment: HashMap<u64, &str> = HashMap::new();

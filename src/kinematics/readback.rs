@@ -12,6 +12,21 @@ use nalgebra::{DMatrix, DVector, Point3};
 use super::posture::Posture;
 use super::skeleton::{Drive, Skeleton};
 
+/// How many articulations lie between each articulation's distal segment and the root (1 for a
+/// joint on the root).
+fn articulation_depths(skeleton: &Skeleton) -> Vec<usize> {
+    let mut seg_depth = vec![0usize; skeleton.segments.len()];
+    for (i, s) in skeleton.segments.iter().enumerate() {
+        let parent = s.parent.and_then(|p| seg_depth.get(p).copied()).unwrap_or(0);
+        seg_depth[i] = parent + usize::from(s.articulation.is_some());
+    }
+    skeleton
+        .articulations
+        .iter()
+        .map(|a| seg_depth.get(a.distal).copied().unwrap_or(0))
+        .collect()
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ReadBackError {
     #[error("landmark '{landmark}' rides on segment '{segment}', which is not in the skeleton")]
@@ -79,61 +94,93 @@ pub fn read_back(
         }
         r
     };
-    let jacobian = |x: &DVector<f64>| {
+    let jacobian = |x: &DVector<f64>, columns: &[usize]| {
         let h = 1e-6;
-        let mut j = DMatrix::zeros(3 * used.len(), n);
-        for c in 0..n {
+        let mut j = DMatrix::zeros(3 * used.len(), columns.len());
+        for (k, &c) in columns.iter().enumerate() {
             let (mut xp, mut xm) = (x.clone(), x.clone());
             xp[c] += h;
             xm[c] -= h;
             let d = (residual(&xp) - residual(&xm)) / (2.0 * h);
-            j.set_column(c, &d);
+            j.set_column(k, &d);
         }
         j
     };
 
+    // Proximal joints first: stage d frees the motions whose nearest articulation is at most d
+    // joints from the root, so that a distal joint cannot take up what a proximal one should.
+    let depth = articulation_depths(skeleton);
+    let motion_depth: Vec<usize> = free
+        .iter()
+        .map(|&i| {
+            skeleton.motions[i]
+                .levels
+                .iter()
+                .map(|&a| depth[a])
+                .min()
+                .unwrap_or(usize::MAX)
+        })
+        .collect();
+    let max_depth = motion_depth
+        .iter()
+        .copied()
+        .filter(|&d| d != usize::MAX)
+        .max()
+        .unwrap_or(0);
     let mut x = DVector::zeros(n);
     let mut r = residual(&x);
     let mut cost = r.norm_squared();
-    let mut lambda = 1e-3;
-    for _ in 0..200 {
-        if cost < 1e-20 {
-            break;
-        }
-        let j = jacobian(&x);
-        let a = j.transpose() * &j;
-        let g = j.transpose() * &r;
-        let mut step_taken = None;
-        for _ in 0..20 {
-            let mut m = a.clone();
-            for d in 0..n {
-                m[(d, d)] += lambda * a[(d, d)] + 1e-12;
-            }
-            let Some(chol) = m.cholesky() else {
-                lambda *= 10.0;
-                continue;
-            };
-            let delta = chol.solve(&(-&g));
-            let x_new = &x + &delta;
-            let r_new = residual(&x_new);
-            let c_new = r_new.norm_squared();
-            if c_new < cost {
-                x = x_new;
-                r = r_new;
-                cost = c_new;
-                lambda = (lambda * 0.3).max(1e-12);
-                step_taken = Some(delta.amax());
+    for stage in 1..=max_depth {
+        let active: Vec<usize> = (0..n).filter(|&k| motion_depth[k] <= stage).collect();
+        let mut lambda = 1e-3;
+        for _ in 0..200 {
+            if cost < 1e-20 {
                 break;
             }
-            lambda *= 10.0;
-        }
-        match step_taken {
-            Some(s) if s > 1e-13 => {}
-            _ => break,
+            let j = jacobian(&x, &active);
+            let a = j.transpose() * &j;
+            let g = j.transpose() * &r;
+            let mut step_taken = None;
+            for _ in 0..30 {
+                let mut m = a.clone();
+                for d in 0..active.len() {
+                    m[(d, d)] += lambda * a[(d, d)] + 1e-12;
+                }
+                let Some(chol) = m.cholesky() else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let mut delta = chol.solve(&(-&g));
+                // A trust region of half a radian per motion and step.
+                let big = delta.amax();
+                if big > 0.5 {
+                    delta *= 0.5 / big;
+                }
+                let mut x_new = x.clone();
+                for (k, &c) in active.iter().enumerate() {
+                    x_new[c] += delta[k];
+                }
+                let r_new = residual(&x_new);
+                let c_new = r_new.norm_squared();
+                if c_new < cost {
+                    x = x_new;
+                    r = r_new;
+                    cost = c_new;
+                    lambda = (lambda * 0.3).max(1e-12);
+                    step_taken = Some(delta.amax());
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            match step_taken {
+                Some(s) if s > 1e-13 => {}
+                _ => break,
+            }
         }
     }
 
-    let j = jacobian(&x);
+    let all: Vec<usize> = (0..n).collect();
+    let j = jacobian(&x, &all);
     let mut posture = Posture::new();
     let mut unobserved = Vec::new();
     for (k, &i) in free.iter().enumerate() {

@@ -73,6 +73,12 @@ impl<'a> Doc<'a> {
 /// from; a file without `asset.extras.repose` is imported as `Tri3` shells, one part per triangle
 /// primitive.
 pub fn read_glb(bytes: &[u8]) -> Result<FeModel, FeGltfError> {
+    read_glb_full(bytes).map(|(model, _)| model)
+}
+
+/// [`read_glb`], and the binding the file carries (`asset.extras.repose.binding`, the JSON of
+/// `docs/binding.md`, returned as it is; the caller parses it).
+pub fn read_glb_full(bytes: &[u8]) -> Result<(FeModel, Option<Value>), FeGltfError> {
     let container = glb::split(bytes)?;
     let value: Value = serde_json::from_slice(container.json)?;
     let doc = Doc::new(&value, container.bin);
@@ -82,8 +88,11 @@ pub fn read_glb(bytes: &[u8]) -> Result<FeModel, FeGltfError> {
         _ => None,
     };
     match repose {
-        Some(r) => read_repose(&doc, &r),
-        None => plain::import(&doc),
+        Some(r) => {
+            let binding = r.opt("binding")?.map(|b| b.v.clone());
+            Ok((read_repose(&doc, &r)?, binding))
+        }
+        None => Ok((plain::import(&doc)?, None)),
     }
 }
 
