@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 use repose::anatomy::{Binding, LandmarkDef, NodeSource, SegmentDef};
 use repose::kinematics::{
     apply_rigid, mirror_name, read_back, Catalog, Drive, Posture, PostureError, Skeleton,
@@ -28,26 +28,106 @@ enum How {
 const LANDMARKS: [(&str, &str, [f64; 3], How); 43] = [
     ("asis_r", "pelvis", [60.0, -120.0, 960.0], How::SetCentroid),
     ("pubic_symphysis", "pelvis", [70.0, 0.0, 890.0], How::Node),
-    ("femoral_head_r", "femur_r", [20.0, -85.0, 900.0], How::Sphere),
-    ("femur_medial_epicondyle_r", "femur_r", [5.0, -45.0, 490.0], How::Node),
-    ("femur_lateral_epicondyle_r", "femur_r", [5.0, -135.0, 490.0], How::Node),
-    ("tibia_eminence_medial_r", "tibia_r", [10.0, -80.0, 460.0], How::Centroid),
-    ("medial_malleolus_r", "tibia_r", [0.0, -60.0, 80.0], How::Node),
-    ("lateral_malleolus_r", "fibula_r", [-10.0, -125.0, 70.0], How::Node),
-    ("patella_centre_r", "patella_r", [50.0, -90.0, 500.0], How::Centroid),
+    (
+        "femoral_head_r",
+        "femur_r",
+        [20.0, -85.0, 900.0],
+        How::Sphere,
+    ),
+    (
+        "femur_medial_epicondyle_r",
+        "femur_r",
+        [5.0, -45.0, 490.0],
+        How::Node,
+    ),
+    (
+        "femur_lateral_epicondyle_r",
+        "femur_r",
+        [5.0, -135.0, 490.0],
+        How::Node,
+    ),
+    (
+        "tibia_eminence_medial_r",
+        "tibia_r",
+        [10.0, -80.0, 460.0],
+        How::Centroid,
+    ),
+    (
+        "medial_malleolus_r",
+        "tibia_r",
+        [0.0, -60.0, 80.0],
+        How::Node,
+    ),
+    (
+        "lateral_malleolus_r",
+        "fibula_r",
+        [-10.0, -125.0, 70.0],
+        How::Node,
+    ),
+    (
+        "patella_centre_r",
+        "patella_r",
+        [50.0, -90.0, 500.0],
+        How::Centroid,
+    ),
     ("navicular_r", "foot_r", [60.0, -70.0, 50.0], How::Node),
-    ("calcaneus_posterior_r", "foot_r", [-50.0, -100.0, 20.0], How::Node),
+    (
+        "calcaneus_posterior_r",
+        "foot_r",
+        [-50.0, -100.0, 20.0],
+        How::Node,
+    ),
     ("toe_tip_r", "foot_r", [190.0, -100.0, 10.0], How::Node),
-    ("humeral_head_r", "humerus_r", [-10.0, -175.0, 1420.0], How::Sphere),
-    ("humerus_medial_epicondyle_r", "humerus_r", [-25.0, -150.0, 1125.0], How::Node),
-    ("humerus_lateral_epicondyle_r", "humerus_r", [-15.0, -215.0, 1125.0], How::Node),
-    ("radial_head_r", "radius_r", [-15.0, -205.0, 1100.0], How::Centroid),
-    ("ulnar_head_r", "ulna_r", [-10.0, -160.0, 870.0], How::Centroid),
-    ("radial_styloid_r", "radius_r", [-5.0, -215.0, 860.0], How::Node),
+    (
+        "humeral_head_r",
+        "humerus_r",
+        [-10.0, -175.0, 1420.0],
+        How::Sphere,
+    ),
+    (
+        "humerus_medial_epicondyle_r",
+        "humerus_r",
+        [-25.0, -150.0, 1125.0],
+        How::Node,
+    ),
+    (
+        "humerus_lateral_epicondyle_r",
+        "humerus_r",
+        [-15.0, -215.0, 1125.0],
+        How::Node,
+    ),
+    (
+        "radial_head_r",
+        "radius_r",
+        [-15.0, -205.0, 1100.0],
+        How::Centroid,
+    ),
+    (
+        "ulnar_head_r",
+        "ulna_r",
+        [-10.0, -160.0, 870.0],
+        How::Centroid,
+    ),
+    (
+        "radial_styloid_r",
+        "radius_r",
+        [-5.0, -215.0, 860.0],
+        How::Node,
+    ),
     ("capitate_r", "hand_r", [-5.0, -190.0, 820.0], How::Centroid),
     ("lunate_r", "hand_r", [-5.0, -190.0, 840.0], How::Centroid),
-    ("middle_finger_tip_r", "hand_r", [-5.0, -195.0, 640.0], How::Node),
-    ("acromion_r", "scapula_r", [-10.0, -190.0, 1450.0], How::Node),
+    (
+        "middle_finger_tip_r",
+        "hand_r",
+        [-5.0, -195.0, 640.0],
+        How::Node,
+    ),
+    (
+        "acromion_r",
+        "scapula_r",
+        [-10.0, -190.0, 1450.0],
+        How::Node,
+    ),
     ("jugular_notch", "trunk", [60.0, 0.0, 1440.0], How::Node),
     ("xiphoid", "trunk", [100.0, 0.0, 1250.0], How::Node),
     ("t1_body", "trunk", [-30.0, 0.0, 1460.0], How::Centroid),
@@ -62,14 +142,39 @@ const LANDMARKS: [(&str, &str, [f64; 3], How); 43] = [
     ("c2_body", "c2", [0.0, 0.0, 1568.0], How::Centroid),
     ("dens_tip", "c2", [4.0, 0.0, 1595.0], How::Node),
     ("c1_centre", "c1", [0.0, 0.0, 1598.0], How::Centroid),
-    ("occipital_condyle_r", "head", [5.0, -15.0, 1612.0], How::Node),
+    (
+        "occipital_condyle_r",
+        "head",
+        [5.0, -15.0, 1612.0],
+        How::Node,
+    ),
     ("vertex", "head", [0.0, 0.0, 1750.0], How::Node),
     ("sellion", "head", [95.0, 0.0, 1680.0], How::Node),
     // Bones without landmarks still get a block each.
-    ("talus_block_r", "talus_r", [0.0, -90.0, 55.0], How::Centroid),
-    ("clavicle_block_r", "clavicle_r", [40.0, -100.0, 1450.0], How::Centroid),
-    ("scapula_block_r", "scapula_r", [-60.0, -130.0, 1380.0], How::Centroid),
-    ("femur_shaft_r", "femur_r", [10.0, -90.0, 700.0], How::Centroid),
+    (
+        "talus_block_r",
+        "talus_r",
+        [0.0, -90.0, 55.0],
+        How::Centroid,
+    ),
+    (
+        "clavicle_block_r",
+        "clavicle_r",
+        [40.0, -100.0, 1450.0],
+        How::Centroid,
+    ),
+    (
+        "scapula_block_r",
+        "scapula_r",
+        [-60.0, -130.0, 1380.0],
+        How::Centroid,
+    ),
+    (
+        "femur_shaft_r",
+        "femur_r",
+        [10.0, -90.0, 700.0],
+        How::Centroid,
+    ),
 ];
 
 const HEX: f64 = 6.0;
@@ -246,7 +351,11 @@ fn rig() -> Rig {
 impl Rig {
     fn posed_positions(&self, posture: &Posture) -> Vec<[f64; 3]> {
         let pose = self.skeleton.forward(posture).expect("pose");
-        let nodes = self.fig.binding.segment_nodes(&self.fig.model).expect("nodes");
+        let nodes = self
+            .fig
+            .binding
+            .segment_nodes(&self.fig.model)
+            .expect("nodes");
         apply_rigid(&self.fig.model.positions(), &nodes, &self.skeleton, &pose)
     }
 
@@ -264,7 +373,11 @@ impl Rig {
 
     fn read(&self, posture: &Posture) -> repose::kinematics::ReadBack {
         let posed = self.posed_model(posture);
-        let nodes = self.fig.binding.segment_nodes(&self.fig.model).expect("nodes");
+        let nodes = self
+            .fig
+            .binding
+            .segment_nodes(&self.fig.model)
+            .expect("nodes");
         let on = self.fig.binding.landmark_segments(&self.fig.model, &nodes);
         read_back(
             &self.skeleton,
@@ -324,22 +437,31 @@ fn free_motions(cat: &Catalog) -> Vec<String> {
 #[test]
 fn every_joint_file_loads_with_exact_counts() {
     assert_eq!(JOINT_FILES.len(), 10);
-    let on_disk: BTreeSet<String> = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/joints"))
-        .expect("joints/")
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .filter(|n| n.ends_with(".json"))
-        .collect();
+    let on_disk: BTreeSet<String> =
+        std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/joints"))
+            .expect("joints/")
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n.ends_with(".json"))
+            .collect();
     let embedded: BTreeSet<String> = JOINT_FILES.iter().map(|(n, _)| n.to_string()).collect();
     assert_eq!(on_disk, embedded, "every file in joints/ is embedded");
     let cat = Catalog::builtin().expect("loads");
     assert_eq!(cat.joints.len(), 19, "9 sided joints x 2 + the neck");
-    assert_eq!(cat.motions().count(), 32, "30 settable + 2 coupled patellae");
+    assert_eq!(
+        cat.motions().count(),
+        32,
+        "30 settable + 2 coupled patellae"
+    );
     let free: BTreeSet<String> = free_motions(&cat).into_iter().collect();
     assert_eq!(free, design_motions());
     for (_, m) in cat.motions() {
         let sentences = m.teaching.matches(". ").count() + 1;
-        assert!((2..=4).contains(&sentences), "{}: {sentences} sentences", m.id);
+        assert!(
+            (2..=4).contains(&sentences),
+            "{}: {sentences} sentences",
+            m.id
+        );
         assert!(!m.range_source.is_empty());
     }
 }
@@ -364,7 +486,9 @@ fn bone_nodes_move_exactly_rigidly_and_soft_tissue_stays() {
     let r = rig();
     let (_, text) = PRESET_FILES[2]; // driver
     let (posture, _) = Posture::from_json(text.as_bytes(), &r.catalog).expect("driver");
-    let posture = posture.with("knee_r.internal_rotation", 20.0).with("neck.axial_rotation", 55.0);
+    let posture = posture
+        .with("knee_r.internal_rotation", 20.0)
+        .with("neck.axial_rotation", 55.0);
     let before = r.fig.model.positions();
     let after = r.posed_positions(&posture);
     let nodes = r.fig.binding.segment_nodes(&r.fig.model).expect("nodes");
@@ -383,7 +507,10 @@ fn bone_nodes_move_exactly_rigidly_and_soft_tissue_stays() {
     }
     assert!(moved > 100, "the driver posture moves many bone nodes");
     for &i in &r.fig.flesh_nodes {
-        assert_eq!(before[i], after[i], "soft tissue stays in rigid-only posing");
+        assert_eq!(
+            before[i], after[i],
+            "soft tissue stays in rigid-only posing"
+        );
     }
     for s in ["trunk", "pelvis", "scapula_r", "clavicle_l"] {
         assert!(r.world(&posture, s).rotation.angle() < 1e-15, "{s} is held");
@@ -436,14 +563,29 @@ fn each_motion_turns_its_first_named_way() {
     let cases = [
         ("hip_r.flexion", "femur_medial_epicondyle_r", 0, 1.0),
         ("hip_r.abduction", "femur_medial_epicondyle_r", 1, -1.0),
-        ("hip_r.internal_rotation", "femur_lateral_epicondyle_r", 0, 1.0),
+        (
+            "hip_r.internal_rotation",
+            "femur_lateral_epicondyle_r",
+            0,
+            1.0,
+        ),
         ("knee_r.flexion", "medial_malleolus_r", 0, -1.0),
         ("knee_r.internal_rotation", "toe_tip_r", 1, 1.0),
         ("ankle_r.dorsiflexion", "toe_tip_r", 2, 1.0),
         ("ankle_r.inversion", "toe_tip_r", 1, 1.0),
         ("shoulder_r.flexion", "humerus_lateral_epicondyle_r", 0, 1.0),
-        ("shoulder_r.abduction", "humerus_lateral_epicondyle_r", 1, -1.0),
-        ("shoulder_r.internal_rotation", "humerus_lateral_epicondyle_r", 0, 1.0),
+        (
+            "shoulder_r.abduction",
+            "humerus_lateral_epicondyle_r",
+            1,
+            -1.0,
+        ),
+        (
+            "shoulder_r.internal_rotation",
+            "humerus_lateral_epicondyle_r",
+            0,
+            1.0,
+        ),
         ("elbow_r.flexion", "ulnar_head_r", 0, 1.0),
         ("forearm_r.pronation", "radial_styloid_r", 0, 1.0),
         ("wrist_r.flexion", "middle_finger_tip_r", 0, 1.0),
@@ -455,7 +597,11 @@ fn each_motion_turns_its_first_named_way() {
     for (id, lm, axis, sign) in cases {
         for (motion, landmark, s) in [
             (id.to_owned(), lm.to_owned(), sign),
-            (mirror_name(id), mirror_name(lm), if axis == 1 { -sign } else { sign }),
+            (
+                mirror_name(id),
+                mirror_name(lm),
+                if axis == 1 { -sign } else { sign },
+            ),
         ] {
             if motion == id && s != sign {
                 continue;
@@ -476,7 +622,10 @@ fn hip_flexion_carries_the_knee_axis_along() {
     // The knee axis, carried by the hip flexion.
     let p = t_femur * knee.point;
     let d = t_femur * knee.direction.into_inner();
-    assert!((p - knee.point).norm() > 300.0, "the knee moved with the femur");
+    assert!(
+        (p - knee.point).norm() > 300.0,
+        "the knee moved with the femur"
+    );
     let both = hip.clone().with("knee_r.flexion", 50.0);
     let t_tibia = r.world(&both, "tibia_r");
     // The tibia = femur transform, then the knee rotation about the original axis.
@@ -506,7 +655,10 @@ fn patella_follows_knee_flexion_by_0_66() {
     assert!((tibia.rotation.angle() - 45f64.to_radians()).abs() < 1e-12);
     let knee = r.skeleton.axis("knee_r.flexion").expect("axis");
     let ax = patella.rotation.axis().expect("turns").into_inner();
-    assert!((ax - knee.direction.into_inner()).norm() < 1e-12, "about the epicondyle axis");
+    assert!(
+        (ax - knee.direction.into_inner()).norm() < 1e-12,
+        "about the epicondyle axis"
+    );
     assert!((patella * knee.point - knee.point).norm() < 1e-9);
     for s in ["patella_l", "femur_r", "fibula_l"] {
         assert!(r.world(&p, s).rotation.angle() < 1e-15, "{s}");
@@ -541,12 +693,22 @@ fn neck_rotation_is_shared_45_then_equally() {
     // The head turns about 60 degrees relative to the trunk (the level axes follow the cervical
     // lordosis, so the composition is not exactly the sum).
     let head = pose.world_from(&r.skeleton, "head").expect("head");
-    assert!((head.rotation.angle().to_degrees() - 60.0).abs() < 1.0, "{}", head.rotation.angle().to_degrees());
+    assert!(
+        (head.rotation.angle().to_degrees() - 60.0).abs() < 1.0,
+        "{}",
+        head.rotation.angle().to_degrees()
+    );
     // Flexion: head-C1 first (up to 8), then the lower levels.
-    let small = r.skeleton.forward(&Posture::new().with("neck.flexion", -5.0)).expect("pose");
+    let small = r
+        .skeleton
+        .forward(&Posture::new().with("neck.flexion", -5.0))
+        .expect("pose");
     let c1 = r.skeleton.segment_index("c1").expect("c1");
     assert!(small.world_from_segment[c1].rotation.angle() < 1e-15);
-    let big = r.skeleton.forward(&Posture::new().with("neck.flexion", 38.0)).expect("pose");
+    let big = r
+        .skeleton
+        .forward(&Posture::new().with("neck.flexion", 38.0))
+        .expect("pose");
     let c3 = r.skeleton.segment_index("c3").expect("c3");
     // C3 turns with the five levels below and including it: 5 x (38 - 8) / 5.
     assert!((big.world_from_segment[c3].rotation.angle() - 30f64.to_radians()).abs() < 1e-9);
@@ -569,7 +731,8 @@ fn read_back_recovers_every_motion_within_0_1_deg() {
                 let have = got.posture.angles_deg[other];
                 assert!(
                     (have - want).abs() < 0.1,
-                    "{id} = {angle}: read {other} = {have}, rms {}", got.rms_mm
+                    "{id} = {angle}: read {other} = {have}, rms {}",
+                    got.rms_mm
                 );
             }
             assert!(got.rms_mm < 1e-6, "{id}: rms {}", got.rms_mm);
@@ -577,7 +740,9 @@ fn read_back_recovers_every_motion_within_0_1_deg() {
     }
     // A whole posture at once.
     let (driver, _) = Posture::from_json(PRESET_FILES[2].1.as_bytes(), &r.catalog).expect("driver");
-    let posture = driver.with("knee_l.internal_rotation", -15.0).with("neck.axial_rotation", 50.0);
+    let posture = driver
+        .with("knee_l.internal_rotation", -15.0)
+        .with("neck.axial_rotation", 50.0);
     let got = r.read(&posture);
     for id in &free {
         let want = posture.angles_deg.get(id).copied().unwrap_or(0.0);
@@ -590,15 +755,26 @@ fn read_back_recovers_every_motion_within_0_1_deg() {
 fn left_and_right_are_mirror_images() {
     let r = rig();
     let m = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
-    for id in free_motions(&r.catalog).iter().filter(|id| id.contains("_r.")) {
+    for id in free_motions(&r.catalog)
+        .iter()
+        .filter(|id| id.contains("_r."))
+    {
         let right = r.skeleton.axis(id).expect("axis");
         let left = r.skeleton.axis(&mirror_name(id)).expect("axis");
         let expect = -(m * right.direction.into_inner());
-        assert!((left.direction.into_inner() - expect).norm() < 1e-12, "{id}");
-        assert!((left.point.coords - m * right.point.coords).norm() < 1e-9, "{id}");
+        assert!(
+            (left.direction.into_inner() - expect).norm() < 1e-12,
+            "{id}"
+        );
+        assert!(
+            (left.point.coords - m * right.point.coords).norm() < 1e-9,
+            "{id}"
+        );
     }
     let (p, _) = Posture::from_json(PRESET_FILES[3].1.as_bytes(), &r.catalog).expect("stride");
-    let p = p.with("neck.axial_rotation", 30.0).with("wrist_r.radial_deviation", 12.0);
+    let p = p
+        .with("neck.axial_rotation", 30.0)
+        .with("wrist_r.radial_deviation", 12.0);
     let q = p.mirrored(&r.catalog);
     assert_eq!(q.angles_deg["hip_l.flexion"], p.angles_deg["hip_r.flexion"]);
     assert_eq!(q.angles_deg["neck.axial_rotation"], -30.0);
@@ -607,8 +783,14 @@ fn left_and_right_are_mirror_images() {
     let a = r.skeleton.forward(&p).expect("pose");
     let b = r.skeleton.forward(&q).expect("pose");
     for (i, s) in r.skeleton.segments.iter().enumerate() {
-        let j = r.skeleton.segment_index(&mirror_name(&s.name)).expect("other side");
-        let (ta, tb) = (a.world_from_segment[i].to_homogeneous(), b.world_from_segment[j].to_homogeneous());
+        let j = r
+            .skeleton
+            .segment_index(&mirror_name(&s.name))
+            .expect("other side");
+        let (ta, tb) = (
+            a.world_from_segment[i].to_homogeneous(),
+            b.world_from_segment[j].to_homogeneous(),
+        );
         let mm = nalgebra::Matrix4::from_diagonal(&nalgebra::Vector4::new(1.0, -1.0, 1.0, 1.0));
         assert!((mm * ta * mm - tb).norm() < 1e-9, "{}", s.name);
     }
@@ -617,13 +799,24 @@ fn left_and_right_are_mirror_images() {
 #[test]
 fn sweeping_angles_past_180_keeps_transforms_orthonormal() {
     let r = rig();
-    for id in ["knee_r.flexion", "shoulder_l.abduction", "neck.axial_rotation", "ankle_r.inversion"] {
+    for id in [
+        "knee_r.flexion",
+        "shoulder_l.abduction",
+        "neck.axial_rotation",
+        "ankle_r.inversion",
+    ] {
         for k in -40..=40 {
             let deg = k as f64 * 4.5 + 0.25; // -179.75 .. 180.25, and past 180
-            let pose = r.skeleton.forward(&Posture::new().with(id, deg)).expect("pose");
+            let pose = r
+                .skeleton
+                .forward(&Posture::new().with(id, deg))
+                .expect("pose");
             for t in &pose.world_from_segment {
                 let m = t.rotation.to_rotation_matrix().into_inner();
-                assert!(m.iter().all(|x| x.is_finite()) && t.translation.vector.iter().all(|x| x.is_finite()));
+                assert!(
+                    m.iter().all(|x| x.is_finite())
+                        && t.translation.vector.iter().all(|x| x.is_finite())
+                );
                 assert!((m.transpose() * m - Matrix3::identity()).norm() < 1e-12);
                 assert!((m.determinant() - 1.0).abs() < 1e-12);
             }
@@ -652,18 +845,39 @@ fn postures_round_trip_through_json_and_url_fragment() {
     assert_eq!(back.to_fragment(), frag);
     let (again, _) = Posture::from_json(p.to_json().as_bytes(), &cat).expect("json");
     assert_eq!(again, p);
-    assert_eq!(Posture::from_fragment("pose=", &cat).expect("empty").0, Posture::new());
+    assert_eq!(
+        Posture::from_fragment("pose=", &cat).expect("empty").0,
+        Posture::new()
+    );
 
     // Refusals name the motion; beyond the range is allowed and flagged.
     let e = Posture::from_fragment("#pose=knee_x.flexion:3", &cat).expect_err("unknown");
-    assert_eq!(e, PostureError::UnknownMotion { motion: "knee_x.flexion".into() });
+    assert_eq!(
+        e,
+        PostureError::UnknownMotion {
+            motion: "knee_x.flexion".into()
+        }
+    );
     let e = Posture::from_fragment("#pose=knee_r.flexion:NaN", &cat).expect_err("nan");
-    assert_eq!(e, PostureError::NonFinite { motion: "knee_r.flexion".into() });
+    assert_eq!(
+        e,
+        PostureError::NonFinite {
+            motion: "knee_r.flexion".into()
+        }
+    );
     let e = Posture::from_fragment("#pose=knee_r.flexion:inf", &cat).expect_err("inf");
     assert!(e.to_string().contains("knee_r.flexion"));
-    let e = Posture::from_json(br#"{"version": 1, "angles": {"hip_r.flexion": "NaN"}}"#, &cat)
-        .expect_err("nan");
-    assert_eq!(e, PostureError::NonFinite { motion: "hip_r.flexion".into() });
+    let e = Posture::from_json(
+        br#"{"version": 1, "angles": {"hip_r.flexion": "NaN"}}"#,
+        &cat,
+    )
+    .expect_err("nan");
+    assert_eq!(
+        e,
+        PostureError::NonFinite {
+            motion: "hip_r.flexion".into()
+        }
+    );
     let e = Posture::from_json(br#"{"version": 1, "angles": {"hip_r.flex": 3}}"#, &cat)
         .expect_err("unknown");
     assert!(e.to_string().contains("hip_r.flex"));
@@ -673,7 +887,11 @@ fn postures_round_trip_through_json_and_url_fragment() {
         .expect("allowed");
     assert_eq!(w.len(), 2);
     assert!(w[0].to_string().contains("elbow_l.flexion"), "{}", w[0]);
-    assert!(w[1].to_string().contains("knee_r.flexion = 150"), "{}", w[1]);
+    assert!(
+        w[1].to_string().contains("knee_r.flexion = 150"),
+        "{}",
+        w[1]
+    );
 }
 
 #[test]
@@ -683,21 +901,35 @@ fn missing_landmarks_and_segments_are_named_with_their_joint() {
     let cat = Catalog::builtin().expect("loads");
     let e = Skeleton::on_model(&cat, &fig.model, &fig.binding).expect_err("missing");
     let s = e.to_string();
-    assert!(s.contains("femur_lateral_epicondyle_l") && s.contains("hip_l"), "{s}");
+    assert!(
+        s.contains("femur_lateral_epicondyle_l") && s.contains("hip_l"),
+        "{s}"
+    );
     let mut fig = stick_figure();
     fig.binding.segments.remove("talus_r");
     let e = Skeleton::on_model(&cat, &fig.model, &fig.binding).expect_err("missing");
-    assert!(matches!(
-        e,
-        repose::kinematics::ModelSkeletonError::Skeleton(SkeletonError::MissingSegment { ref segment, ref joint })
-            if segment == "talus_r" && joint == "ankle_r"
-    ), "{e}");
+    assert!(
+        matches!(
+            e,
+            repose::kinematics::ModelSkeletonError::Skeleton(SkeletonError::MissingSegment { ref segment, ref joint })
+                if segment == "talus_r" && joint == "ankle_r"
+        ),
+        "{e}"
+    );
     let mut fig = stick_figure();
-    fig.binding.landmarks.insert("dens_tip".into(), LandmarkDef::Node(987654));
+    fig.binding
+        .landmarks
+        .insert("dens_tip".into(), LandmarkDef::Node(987654));
     let e = Skeleton::on_model(&cat, &fig.model, &fig.binding).expect_err("missing node");
-    assert!(e.to_string().contains("dens_tip") && e.to_string().contains("987654"), "{e}");
+    assert!(
+        e.to_string().contains("dens_tip") && e.to_string().contains("987654"),
+        "{e}"
+    );
     let mut fig = stick_figure();
-    fig.binding.landmarks.insert("humeral_head_r".into(), LandmarkDef::Sphere(NodeSource::Ids(vec![1, 2, 3])));
+    fig.binding.landmarks.insert(
+        "humeral_head_r".into(),
+        LandmarkDef::Sphere(NodeSource::Ids(vec![1, 2, 3])),
+    );
     let e = Skeleton::on_model(&cat, &fig.model, &fig.binding).expect_err("few");
     assert!(e.to_string().contains("at least 4"), "{e}");
 }
@@ -705,7 +937,10 @@ fn missing_landmarks_and_segments_are_named_with_their_joint() {
 #[test]
 fn coupled_and_free_drives_are_wired() {
     let r = rig();
-    let i = r.skeleton.motion_index("patella_l.flexion").expect("patella");
+    let i = r
+        .skeleton
+        .motion_index("patella_l.flexion")
+        .expect("patella");
     match r.skeleton.motions[i].drive {
         Drive::Coupled { driver, ratio } => {
             assert_eq!(r.skeleton.motions[driver].spec.id, "knee_l.flexion");
@@ -718,7 +953,10 @@ fn coupled_and_free_drives_are_wired() {
 // ---------------------------------------------------------------- CLI
 
 fn repose(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_repose")).args(args).output().expect("runs")
+    Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(args)
+        .output()
+        .expect("runs")
 }
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -748,11 +986,18 @@ fn cli_joints_lists_every_motion() {
 fn cli_posture_check() {
     let dir = temp_dir("posture");
     let good = dir.join("good.json");
-    std::fs::write(&good, r#"{"version": 1, "angles": {"knee_r.flexion": 150}}"#).expect("write");
+    std::fs::write(
+        &good,
+        r#"{"version": 1, "angles": {"knee_r.flexion": 150}}"#,
+    )
+    .expect("write");
     let o = repose(&["posture", "check", s(&good)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
-    assert!(out.contains("#pose=knee_r.flexion:150") && out.contains("beyond the normal range"), "{out}");
+    assert!(
+        out.contains("#pose=knee_r.flexion:150") && out.contains("beyond the normal range"),
+        "{out}"
+    );
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"version": 1, "angles": {"knee_r.flexon": 10}}"#).expect("write");
     let o = repose(&["posture", "check", s(&bad)]);
@@ -765,15 +1010,28 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     let dir = temp_dir("pose");
     let fig = stick_figure();
     let glb = dir.join("figure.glb");
-    let bytes = repose::io::fegltf::write_glb_with_binding(&fig.model, Some(&fig.binding.to_value()))
-        .expect("glb");
+    let bytes =
+        repose::io::fegltf::write_glb_with_binding(&fig.model, Some(&fig.binding.to_value()))
+            .expect("glb");
     std::fs::write(&glb, bytes).expect("write");
     let out = dir.join("knee45.glb");
-    let o = repose(&["pose", s(&glb), "--set", "knee_r.flexion=45", "--rigid-only", "-o", s(&out)]);
+    let o = repose(&[
+        "pose",
+        s(&glb),
+        "--set",
+        "knee_r.flexion=45",
+        "--rigid-only",
+        "-o",
+        s(&out),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (posed, binding) =
         repose::io::fegltf::read_glb_full(&std::fs::read(&out).expect("read")).expect("glb");
-    assert_eq!(binding, Some(fig.binding.to_value()), "the binding travels with the model");
+    assert_eq!(
+        binding,
+        Some(fig.binding.to_value()),
+        "the binding travels with the model"
+    );
     let nodes = fig.binding.segment_nodes(&fig.model).expect("nodes");
     let of = nodes.segment_of();
     let moving = ["tibia_r", "fibula_r", "talus_r", "foot_r", "patella_r"];
@@ -785,23 +1043,52 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
 
     // A deck finds its binding beside it; the written deck changes only node lines.
     let deck = dir.join("figure.k");
-    std::fs::write(&deck, repose::io::keyword::write_deck(&fig.model, None).expect("deck")).expect("write");
-    std::fs::write(dir.join("figure.binding.json"), fig.binding.to_json_pretty()).expect("write");
+    std::fs::write(
+        &deck,
+        repose::io::keyword::write_deck(&fig.model, None).expect("deck"),
+    )
+    .expect("write");
+    std::fs::write(
+        dir.join("figure.binding.json"),
+        fig.binding.to_json_pretty(),
+    )
+    .expect("write");
     let out_k = dir.join("posed.k");
-    let o = repose(&["pose", s(&deck), "--set", "elbow_l.flexion=30", "--set", "neck.axial_rotation=20", "--rigid-only", "-o", s(&out_k)]);
+    let o = repose(&[
+        "pose",
+        s(&deck),
+        "--set",
+        "elbow_l.flexion=30",
+        "--set",
+        "neck.axial_rotation=20",
+        "--rigid-only",
+        "-o",
+        s(&out_k),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let before = std::fs::read_to_string(&deck).expect("read");
     let after = std::fs::read_to_string(&out_k).expect("read");
     assert_eq!(before.lines().count(), after.lines().count());
-    let changed = before.lines().zip(after.lines()).filter(|(a, b)| a != b).count();
+    let changed = before
+        .lines()
+        .zip(after.lines())
+        .filter(|(a, b)| a != b)
+        .count();
     assert!(changed > 20, "node lines changed");
 
     // Without --rigid-only, and without a model, it refuses clearly.
     let o = repose(&["pose", s(&glb), "--set", "knee_r.flexion=45", "-o", s(&out)]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--rigid-only"));
-    let o = repose(&["pose", s(&glb), "--set", "knee_r.flexon=45", "--rigid-only", "-o", s(&out)]);
+    let o = repose(&[
+        "pose",
+        s(&glb),
+        "--set",
+        "knee_r.flexon=45",
+        "--rigid-only",
+        "-o",
+        s(&out),
+    ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("knee_r.flexon"));
 }
-

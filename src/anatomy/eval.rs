@@ -273,7 +273,7 @@ pub fn fit_sphere(pts: &[[f64; 3]]) -> Option<([f64; 3], f64)> {
         .sum::<f64>()
         / pts.len() as f64)
         .sqrt();
-    if !(scale > 0.0 && scale.is_finite()) {
+    if !scale.is_finite() || scale <= 0.0 {
         return None;
     }
     let q: Vec<[f64; 3]> = pts
@@ -287,13 +287,13 @@ pub fn fit_sphere(pts: &[[f64; 3]]) -> Option<([f64; 3], f64)> {
         .singular_values
         .iter()
         .fold((0.0f64, f64::MAX), |(hi, lo), &s| (hi.max(s), lo.min(s)));
-    if !(min > 1e-9 * max) {
+    if min.is_nan() || min <= 1e-9 * max {
         return None;
     }
     let x = svd.solve(&b, 0.0).ok()?;
     let c = [x[0], x[1], x[2]];
     let r2 = x[3] + c.iter().map(|v| v * v).sum::<f64>();
-    if !(r2 > 0.0) {
+    if r2.is_nan() || r2 <= 0.0 {
         return None;
     }
     Some(([0, 1, 2].map(|k| m[k] + scale * c[k]), scale * r2.sqrt()))

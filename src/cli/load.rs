@@ -13,6 +13,20 @@ pub struct Loaded {
     pub model: FeModel,
     pub deck: Option<Deck>,
     pub warnings: Vec<Warning>,
+    /// The model's binding (`docs/binding.md`) as JSON: the FE-glTF's `extras.repose.binding`, or
+    /// for a deck `NAME.binding.json` beside `NAME.k`; with where it came from.
+    pub binding: Option<(serde_json::Value, String)>,
+}
+
+/// The binding file beside a deck: `model.k` -> `model.binding.json`.
+pub fn sidecar_binding_path(deck: &Path) -> PathBuf {
+    deck.with_extension("binding.json")
+}
+
+/// Read a binding file as JSON (parsed into a `Binding` by the caller).
+pub fn read_binding_file(path: &Path) -> Result<serde_json::Value> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_slice(&bytes).with_context(|| format!("{}: not valid JSON", path.display()))
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -53,19 +67,28 @@ pub fn load_with(path: &Path, follow_includes: bool) -> Result<Loaded> {
                 &mut loader,
                 &ReadOptions { follow_includes },
             )?;
+            let sidecar = sidecar_binding_path(path);
+            let binding = if sidecar.is_file() {
+                Some((read_binding_file(&sidecar)?, sidecar.display().to_string()))
+            } else {
+                None
+            };
             Ok(Loaded {
                 model: deck.model.clone(),
                 warnings: deck.warnings.clone(),
                 deck: Some(deck),
+                binding,
             })
         }
         FileKind::Glb => {
-            let model = repose::io::fegltf::read_glb(&bytes)
+            let (model, binding) = repose::io::fegltf::read_glb_full(&bytes)
                 .with_context(|| format!("{}", path.display()))?;
             Ok(Loaded {
                 model,
                 deck: None,
                 warnings: Vec::new(),
+                binding: binding
+                    .map(|b| (b, format!("{} (extras.repose.binding)", path.display()))),
             })
         }
     }
@@ -121,7 +144,11 @@ pub fn save(
             for (n, p) in model.nodes.iter_mut().zip(positions) {
                 n.pos = *p;
             }
-            vec![(out_name, repose::io::fegltf::write_glb(&model)?)]
+            let binding = loaded.binding.as_ref().map(|(b, _)| b);
+            vec![(
+                out_name,
+                repose::io::fegltf::write_glb_with_binding(&model, binding)?,
+            )]
         }
         FileKind::Keyword if nodes_only => vec![(
             out_name,

@@ -1,6 +1,7 @@
 //! Subcommands of the `repose` CLI.
 
 mod load;
+mod pose;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +46,48 @@ enum Command {
         #[arg(long)]
         no_includes: bool,
     },
+    /// List every motion of joints/: its axis landmarks, normal range and source.
+    Joints,
+    /// Postures: JSON files and URL fragments.
+    Posture {
+        #[command(subcommand)]
+        command: PostureCommand,
+    },
+    /// Move a model's bones to a posture (angles in degrees, relative to the model's reference).
+    Pose {
+        /// Input model (.k, .key, .dyn or .glb). Required for now: the default reference body does
+        /// not exist yet.
+        model: Option<PathBuf>,
+        /// One angle, MOTION=DEGREES (repeatable), e.g. --set knee_r.flexion=30.
+        #[arg(long, value_name = "MOTION=DEG")]
+        set: Vec<String>,
+        /// A posture file (or a `#pose=...` URL fragment); --set values override it.
+        #[arg(long, value_name = "FILE")]
+        posture: Option<String>,
+        /// Mirror the posture left to right first.
+        #[arg(long)]
+        mirror: bool,
+        /// Move only the bone segments' nodes rigidly; other nodes stay. Needed until the
+        /// soft-tissue smoothing exists.
+        #[arg(long)]
+        rigid_only: bool,
+        /// The binding file (default: NAME.binding.json beside a deck, extras.repose.binding in .glb).
+        #[arg(long, value_name = "FILE")]
+        binding: Option<PathBuf>,
+        /// Output file (.glb, .k, .key or .dyn); a deck input keeps every other byte.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum PostureCommand {
+    /// Validate a posture file (or URL fragment): print it, warn about angles beyond the normal
+    /// range, exit 1 on an error.
+    Check {
+        /// Posture JSON file, or a `#pose=...` URL fragment.
+        file: String,
+    },
 }
 
 pub fn main() -> ExitCode {
@@ -61,6 +104,27 @@ pub fn main() -> ExitCode {
             json,
             no_includes,
         } => load::info(&file, json, !no_includes),
+        Command::Joints => pose::joints(),
+        Command::Posture {
+            command: PostureCommand::Check { file },
+        } => pose::posture_check(&file),
+        Command::Pose {
+            model,
+            set,
+            posture,
+            mirror,
+            rigid_only,
+            binding,
+            output,
+        } => pose::pose(pose::PoseArgs {
+            model,
+            set,
+            posture,
+            mirror,
+            rigid_only,
+            binding,
+            output,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

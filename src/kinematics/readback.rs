@@ -17,7 +17,10 @@ use super::skeleton::{Drive, Skeleton};
 fn articulation_depths(skeleton: &Skeleton) -> Vec<usize> {
     let mut seg_depth = vec![0usize; skeleton.segments.len()];
     for (i, s) in skeleton.segments.iter().enumerate() {
-        let parent = s.parent.and_then(|p| seg_depth.get(p).copied()).unwrap_or(0);
+        let parent = s
+            .parent
+            .and_then(|p| seg_depth.get(p).copied())
+            .unwrap_or(0);
         seg_depth[i] = parent + usize::from(s.articulation.is_some());
     }
     skeleton

@@ -42,6 +42,8 @@ pub enum SkeletonError {
         motion: String,
         reason: &'static str,
     },
+    #[error("motion '{motion}' is coupled to '{driver}', which no joint defines")]
+    UnknownCoupling { motion: String, driver: String },
     #[error("segment '{segment}' has two parents, '{first}' and '{second}'")]
     TwoParents {
         segment: String,
@@ -134,16 +136,15 @@ impl Skeleton {
             .enumerate()
             .map(|(i, m)| (m.spec.id.clone(), i))
             .collect();
-        for i in 0..motions.len() {
-            if let Some(c) = motions[i].spec.coupled.clone() {
+        for m in motions.iter_mut() {
+            if let Some(c) = m.spec.coupled.clone() {
                 let driver = *index
                     .get(&c.to)
-                    .ok_or_else(|| SkeletonError::DegenerateAxis {
-                        joint: motions[i].joint.clone(),
-                        motion: motions[i].spec.id.clone(),
-                        reason: "it is coupled to a motion that no joint defines",
+                    .ok_or_else(|| SkeletonError::UnknownCoupling {
+                        motion: m.spec.id.clone(),
+                        driver: c.to.clone(),
                     })?;
-                motions[i].drive = Drive::Coupled {
+                m.drive = Drive::Coupled {
                     driver,
                     ratio: c.ratio,
                 };

@@ -564,7 +564,7 @@ impl JointSpec {
                         ));
                     }
                 }
-                if d.rest.is_empty() || !(d.first_up_to_deg >= 0.0) {
+                if d.rest.is_empty() || d.first_up_to_deg.is_nan() || d.first_up_to_deg < 0.0 {
                     return Err(err(
                         file,
                         at("distribution"),
@@ -651,6 +651,41 @@ pub fn expand_sides(spec: JointSpec, out: &mut Vec<JointSpec>) {
         out.push(left);
     } else {
         out.push(spec);
+    }
+}
+
+impl std::fmt::Display for PointSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PointSpec::Landmark(n) => write!(f, "{n}"),
+            PointSpec::Mid { mid } => write!(f, "mid({})", mid.join(", ")),
+        }
+    }
+}
+
+impl std::fmt::Display for DirectionSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DirectionSpec::Points { from, to } => write!(f, "{from} -> {to}"),
+            DirectionSpec::Cross { cross } => {
+                let [a, b] = &**cross;
+                let side = |r: &DirRef| match r {
+                    DirRef::Motion(m) => format!("axis of {m}"),
+                    DirRef::Direction(d) => d.to_string(),
+                };
+                write!(f, "({}) x ({})", side(a), side(b))
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for AxisSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (&self.through, &self.point, &self.direction) {
+            (Some([a, b]), _, _) => write!(f, "line through {a} and {b}, directed {a} -> {b}"),
+            (None, Some(p), Some(d)) => write!(f, "through {p}, along {d}"),
+            _ => write!(f, "(incomplete axis)"),
+        }
     }
 }
 

@@ -1,0 +1,198 @@
+//! The `joints`, `posture check` and `pose` commands.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use repose::anatomy::Binding;
+use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
+
+use super::load;
+
+fn catalog() -> Result<Catalog> {
+    Catalog::builtin().context("the built-in joint files")
+}
+
+/// `repose joints`: every motion with its axis landmarks, normal range and source.
+pub fn joints() -> Result<()> {
+    use std::fmt::Write as _;
+    let cat = catalog()?;
+    let mut out = String::new();
+    for j in &cat.joints {
+        let _ = writeln!(out, "{} ({})", j.joint, j.title);
+        let levels = j.articulations();
+        for m in &j.motions {
+            let _ = writeln!(
+                out,
+                "  {:<30} + {} / - {} ({} plane)",
+                m.id, m.positive, m.negative, m.plane
+            );
+            for l in &levels {
+                if let Some(axis) = l.axes.get(&m.id) {
+                    if levels.len() > 1 {
+                        let _ = writeln!(out, "      axis at {:<8} {axis}", l.name);
+                    } else {
+                        let _ = writeln!(out, "      axis   {axis}");
+                    }
+                }
+            }
+            match (&m.range_deg, &m.coupled) {
+                (_, Some(c)) => {
+                    let _ = writeln!(
+                        out,
+                        "      coupled  {} x {} (not set directly)",
+                        c.ratio, c.to
+                    );
+                }
+                (Some(r), None) => {
+                    let _ = writeln!(
+                        out,
+                        "      range  {} {} / {} {} deg",
+                        m.positive, r.positive, m.negative, r.negative
+                    );
+                }
+                (None, None) => {}
+            }
+            if let Some(d) = &m.distribution {
+                let _ = writeln!(
+                    out,
+                    "      shared   first {} deg at {}, the rest equally over {}",
+                    d.first_up_to_deg,
+                    d.first,
+                    d.rest.join(", ")
+                );
+            }
+            let _ = writeln!(out, "      source {}", m.range_source);
+        }
+    }
+    // A closed pipe (`repose joints | head`) is not an error worth a panic.
+    let _ = std::io::Write::write_all(&mut std::io::stdout(), out.as_bytes());
+    Ok(())
+}
+
+/// Read a posture from a file, or from a URL fragment given in place of the file.
+fn read_posture(arg: &str, cat: &Catalog) -> Result<(Posture, Vec<RangeWarning>)> {
+    if arg.starts_with("#pose=") || arg.starts_with("pose=") {
+        return Ok(Posture::from_fragment(arg, cat)?);
+    }
+    let path = Path::new(arg);
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    Posture::from_json(&bytes, cat).with_context(|| path.display().to_string())
+}
+
+fn print_warnings(warnings: &[RangeWarning]) {
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// `repose posture check FILE`: the validated posture (JSON and URL fragment) and its warnings.
+pub fn posture_check(file: &str) -> Result<()> {
+    let cat = catalog()?;
+    let (posture, warnings) = read_posture(file, &cat)?;
+    print!("{}", posture.to_json());
+    println!("{}", posture.to_fragment());
+    print_warnings(&warnings);
+    if warnings.is_empty() {
+        println!("ok: every angle within its normal range");
+    } else {
+        println!(
+            "ok, with {} angle(s) beyond the normal range",
+            warnings.len()
+        );
+    }
+    Ok(())
+}
+
+pub struct PoseArgs {
+    pub model: Option<PathBuf>,
+    pub set: Vec<String>,
+    pub posture: Option<String>,
+    pub mirror: bool,
+    pub rigid_only: bool,
+    pub binding: Option<PathBuf>,
+    pub output: PathBuf,
+}
+
+/// `repose pose`: move the bone segments rigidly to a posture and write the model.
+pub fn pose(args: PoseArgs) -> Result<()> {
+    let cat = catalog()?;
+    let mut posture = match &args.posture {
+        Some(p) => read_posture(p, &cat)?.0,
+        None => Posture::new(),
+    };
+    for item in &args.set {
+        let (id, deg) = item.split_once('=').with_context(|| {
+            format!("--set {item}: expected MOTION=DEGREES, e.g. knee_r.flexion=30")
+        })?;
+        let deg: f64 = deg
+            .trim()
+            .parse()
+            .with_context(|| format!("--set {item}: '{deg}' is not a number of degrees"))?;
+        posture.angles_deg.insert(id.trim().to_owned(), deg);
+    }
+    if args.mirror {
+        posture = posture.mirrored(&cat);
+    }
+    let warnings = posture.validate(&cat)?;
+    print_warnings(&warnings);
+    if !args.rigid_only {
+        bail!(
+            "posing with soft-tissue smoothing needs the positioner, which does not exist yet; \
+             pass --rigid-only to move only the bones (soft tissue stays where it is)"
+        );
+    }
+    let Some(model_path) = args.model else {
+        bail!("give a MODEL (.k or .glb): the default reference body does not exist yet");
+    };
+    let mut loaded = load::load(&model_path)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {}:{}: {}", w.file, w.line, w.message);
+    }
+    if let Some(b) = &args.binding {
+        loaded.binding = Some((load::read_binding_file(b)?, b.display().to_string()));
+    }
+    let Some((value, source)) = &loaded.binding else {
+        bail!(
+            "{}: no binding; put one in {} or pass --binding FILE (format: docs/binding.md)",
+            model_path.display(),
+            load::sidecar_binding_path(&model_path).display()
+        );
+    };
+    let binding = Binding::from_value(value).with_context(|| source.clone())?;
+    let skeleton = Skeleton::on_model(&cat, &loaded.model, &binding)
+        .with_context(|| format!("{}: evaluating the joints", source))?;
+    let nodes = binding
+        .segment_nodes(&loaded.model)
+        .with_context(|| source.clone())?;
+    for part in &nodes.unbound_bone_parts {
+        eprintln!("warning: bone part {part} is in no segment of the binding; it stays in place");
+    }
+    if !nodes.shared.is_empty() {
+        eprintln!(
+            "warning: {} node(s) lie on elements of two segments and move with one of them (first: node {})",
+            nodes.shared.len(),
+            nodes.shared[0]
+        );
+    }
+    let in_tree: BTreeSet<&str> = skeleton.segments.iter().map(|s| s.name.as_str()).collect();
+    for name in nodes.by_segment.keys() {
+        if !in_tree.contains(name.as_str()) {
+            eprintln!("warning: segment '{name}' is in no joint of joints/; it stays in place");
+        }
+    }
+    let pose = skeleton.forward(&posture)?;
+    let before = loaded.model.positions();
+    let after = apply_rigid(&before, &nodes, &skeleton, &pose);
+    let moved = before.iter().zip(&after).filter(|(a, b)| a != b).count();
+    let written = load::save(&loaded, &after, &args.output, false, false)?;
+    println!(
+        "{}: {moved} of {} nodes moved rigidly (bones only)",
+        posture.to_fragment(),
+        before.len()
+    );
+    for p in written {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
