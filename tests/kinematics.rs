@@ -1092,3 +1092,47 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("knee_r.flexon"));
 }
+
+#[test]
+fn anatomical_angles_read_the_reference_posture() {
+    let r = rig();
+    let segments: BTreeSet<String> = r.fig.binding.segments.keys().cloned().collect();
+    let at = |m: &FeModel| {
+        Skeleton::anatomical_angles_deg(&r.catalog, &r.landmarks(m), &segments).expect("angles")
+    };
+    let standing = at(&r.fig.model);
+    assert_eq!(
+        standing.len(),
+        26,
+        "all but knee and subtalar rotation: {:?}",
+        standing.keys()
+    );
+    for (id, deg) in &standing {
+        assert!(
+            deg.abs() < 15.0,
+            "the figure stands roughly anatomically: {id} = {deg}"
+        );
+    }
+    // An A-pose model (shoulders abducted 45 deg) reads 45 deg more abduction, and so on for every
+    // measured motion.
+    for (id, before) in &standing {
+        let posed = r.posed_model(&Posture::new().with(id, 20.0));
+        let after = at(&posed)[id];
+        // Within 0.01 deg: a rotation axis taken from landmarks moves slightly when the femur's
+        // (or humerus's) long axis is not quite perpendicular to the flexion axis.
+        assert!(
+            (after - before - 20.0).abs() < 0.01,
+            "{id}: {before} -> {after}"
+        );
+    }
+    let a_pose = r.posed_model(
+        &Posture::new()
+            .with("shoulder_r.abduction", 45.0)
+            .with("shoulder_l.abduction", 45.0),
+    );
+    let got = at(&a_pose);
+    for side in ["r", "l"] {
+        let id = format!("shoulder_{side}.abduction");
+        assert!((got[&id] - standing[&id] - 45.0).abs() < 1e-6);
+    }
+}

@@ -23,8 +23,8 @@ pub use skeleton::{
 };
 pub use spec::{
     builtin_joints, mirror_name, AxisSpec, Coupling, DirRef, DirectionSpec, Distribution,
-    JointSpec, LevelSpec, MirrorRule, MotionSpec, PointSpec, RangeDeg, RegionSpec, Sides,
-    SpecError, JOINT_FILES, JOINT_FORMAT_VERSION,
+    JointSpec, LevelSpec, MirrorRule, MotionSpec, NeutralSpec, PointSpec, RangeDeg, RegionSpec,
+    Sides, SpecError, JOINT_FILES, JOINT_FORMAT_VERSION,
 };
 
 use std::collections::BTreeSet;

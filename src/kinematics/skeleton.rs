@@ -317,6 +317,47 @@ impl Skeleton {
     }
 }
 
+impl Skeleton {
+    /// The anatomical angle (degrees) of every motion with a `neutral` in its joint file, in the
+    /// posture that `landmarks` show: the angle about the motion's axis, evaluated on these
+    /// landmarks, from the proximal to the distal neutral direction (both projected onto the plane
+    /// perpendicular to the axis). For a model as loaded, this is its reference posture (an A-pose
+    /// body reads about 45 degrees of shoulder abduction). Motions without a neutral are left out.
+    pub fn anatomical_angles_deg(
+        catalog: &Catalog,
+        landmarks: &BTreeMap<String, [f64; 3]>,
+        bound_segments: &BTreeSet<String>,
+    ) -> Result<BTreeMap<String, f64>, SkeletonError> {
+        let skeleton = Skeleton::build(catalog, landmarks, bound_segments)?;
+        let mut out = BTreeMap::new();
+        for (j, m) in catalog.motions() {
+            let (Some(n), Some(axis)) = (&m.neutral, skeleton.axis(&m.id)) else {
+                continue;
+            };
+            let ctx = Ctx {
+                joint: &j.joint,
+                motion: &m.id,
+                landmarks,
+            };
+            let none = BTreeMap::new();
+            let u = axis.direction.into_inner();
+            let flat = |v: Vector3<f64>| v - u * u.dot(&v);
+            let p = flat(ctx.direction(&n.proximal, &none)?);
+            let d = flat(ctx.direction(&n.distal, &none)?);
+            if p.norm() < 1e-9 || d.norm() < 1e-9 {
+                return Err(SkeletonError::DegenerateAxis {
+                    joint: j.joint.clone(),
+                    motion: m.id.clone(),
+                    reason: "a neutral direction is parallel to the motion's axis",
+                });
+            }
+            let angle = u.dot(&p.cross(&d)).atan2(p.dot(&d));
+            out.insert(m.id.clone(), angle.to_degrees());
+        }
+        Ok(out)
+    }
+}
+
 struct Ctx<'a> {
     joint: &'a str,
     motion: &'a str,

@@ -102,6 +102,16 @@ pub struct Distribution {
     pub rest: Vec<String>,
 }
 
+/// Two directions, one on each segment of a joint, that are parallel in the anatomical position:
+/// the reference angle of a motion is the angle between them about its axis (projected onto the
+/// plane of the motion, as a goniometer measures it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeutralSpec {
+    pub proximal: DirectionSpec,
+    pub distal: DirectionSpec,
+}
+
 /// What a mirror does to an unsided motion's angle.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -136,6 +146,9 @@ pub struct MotionSpec {
     pub distribution: Option<Distribution>,
     #[serde(default)]
     pub mirror: MirrorRule,
+    /// For reading the model's reference posture; absent: not measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub neutral: Option<NeutralSpec>,
     pub teaching: String,
 }
 
@@ -347,6 +360,10 @@ impl MotionSpec {
                 to: mirror_name(&c.to),
                 ratio: c.ratio,
             }),
+            neutral: self.neutral.as_ref().map(|n| NeutralSpec {
+                proximal: n.proximal.mirrored(),
+                distal: n.distal.mirrored(),
+            }),
             distribution: self.distribution.as_ref().map(|d| Distribution {
                 first: mirror_name(&d.first),
                 first_up_to_deg: d.first_up_to_deg,
@@ -540,6 +557,18 @@ impl JointSpec {
                 }
                 (None, None) => return Err(err(file, at("range_deg"), "is missing")),
                 (None, Some(_)) => {}
+            }
+            if let Some(n) = &m.neutral {
+                let mut refs = Vec::new();
+                n.proximal.motion_refs(&mut refs);
+                n.distal.motion_refs(&mut refs);
+                if !refs.is_empty() {
+                    return Err(err(
+                        file,
+                        at("neutral"),
+                        "directions here are built from landmarks only",
+                    ));
+                }
             }
             if let Some(c) = &m.coupled {
                 if !c.ratio.is_finite() {
