@@ -1076,6 +1076,13 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
         .count();
     assert!(changed > 20, "node lines changed");
 
+    // Read back: the posed model relative to the input gives the posture again.
+    let o = repose(&["posture", "read", s(&out), "--reference", s(&glb)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("#pose=knee_r.flexion:45\n"), "{text}");
+    assert!(text.contains("knee_r.flexion"), "{text}");
+
     // Without --rigid-only, and without a model, it refuses clearly.
     let o = repose(&["pose", s(&glb), "--set", "knee_r.flexion=45", "-o", s(&out)]);
     assert!(!o.status.success());
@@ -1091,6 +1098,16 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("knee_r.flexon"));
+    let o = repose(&[
+        "pose",
+        "--set",
+        "knee_r.flexion=45",
+        "--rigid-only",
+        "-o",
+        s(&out),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("reference body does not exist yet"));
 }
 
 #[test]

@@ -88,6 +88,18 @@ enum PostureCommand {
         /// Posture JSON file, or a `#pose=...` URL fragment.
         file: String,
     },
+    /// Read a model's angles from its landmarks: its anatomical angles (its reference posture) and,
+    /// with --reference, the posture that takes the reference model to it.
+    Read {
+        /// The model to read (.k, .key, .dyn or .glb).
+        model: PathBuf,
+        /// The same model in its reference posture (same node ids).
+        #[arg(long, value_name = "MODEL")]
+        reference: Option<PathBuf>,
+        /// The binding file (default: the model's own).
+        #[arg(long, value_name = "FILE")]
+        binding: Option<PathBuf>,
+    },
 }
 
 pub fn main() -> ExitCode {
@@ -108,6 +120,14 @@ pub fn main() -> ExitCode {
         Command::Posture {
             command: PostureCommand::Check { file },
         } => pose::posture_check(&file),
+        Command::Posture {
+            command:
+                PostureCommand::Read {
+                    model,
+                    reference,
+                    binding,
+                },
+        } => pose::posture_read(&model, reference.as_deref(), binding.as_deref()),
         Command::Pose {
             model,
             set,

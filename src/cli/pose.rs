@@ -196,3 +196,64 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// The binding of a loaded model, or of `--binding FILE`.
+fn binding_of(loaded: &load::Loaded, file: Option<&Path>, model: &Path) -> Result<Binding> {
+    let (value, source) = match file {
+        Some(f) => (load::read_binding_file(f)?, f.display().to_string()),
+        None => loaded.binding.clone().with_context(|| {
+            format!(
+                "{}: no binding; put one in {} or pass --binding FILE (format: docs/binding.md)",
+                model.display(),
+                load::sidecar_binding_path(model).display()
+            )
+        })?,
+    };
+    Binding::from_value(&value).with_context(|| source)
+}
+
+/// `repose posture read MODEL [--reference REF]`: the anatomical angles of a model from its
+/// landmarks, and with a reference model the posture that takes the reference to it.
+pub fn posture_read(model: &Path, reference: Option<&Path>, binding: Option<&Path>) -> Result<()> {
+    let cat = catalog()?;
+    let loaded = load::load(model)?;
+    let b = binding_of(&loaded, binding, model)?;
+    let landmarks = b
+        .landmarks_on(&loaded.model)
+        .context("evaluating the landmarks")?;
+    let segments: BTreeSet<String> = b.segments.keys().cloned().collect();
+    let angles = Skeleton::anatomical_angles_deg(&cat, &landmarks, &segments)?;
+    println!(
+        "{}: anatomical angles (deg, planar, from the anatomical position):",
+        model.display()
+    );
+    for (id, deg) in &angles {
+        println!("  {id:<30} {deg:8.2}");
+    }
+    let Some(ref_path) = reference else {
+        return Ok(());
+    };
+    let ref_loaded = load::load(ref_path)?;
+    let rb = match binding {
+        Some(_) => b,
+        None => binding_of(&ref_loaded, None, ref_path).unwrap_or(b),
+    };
+    let skeleton = Skeleton::on_model(&cat, &ref_loaded.model, &rb)?;
+    let nodes = rb.segment_nodes(&ref_loaded.model)?;
+    let on = rb.landmark_segments(&ref_loaded.model, &nodes);
+    let ref_landmarks = rb.landmarks_on(&ref_loaded.model)?;
+    let measured = rb.landmarks_on(&loaded.model)?;
+    let got = repose::kinematics::read_back(&skeleton, &ref_landmarks, &on, &measured)?;
+    println!(
+        "posture relative to {} (read back from {} landmarks, rms {:.4} mm, largest {:.4} mm):",
+        ref_path.display(),
+        got.landmarks_used,
+        got.rms_mm,
+        got.max_mm
+    );
+    println!("{}", got.posture.to_fragment());
+    for m in &got.unobserved {
+        eprintln!("warning: no landmark observes {m}; read as 0");
+    }
+    Ok(())
+}
