@@ -1003,6 +1003,7 @@ fn cli_posture_check() {
     let o = repose(&["posture", "check", s(&bad)]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("knee_r.flexon"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -1108,6 +1109,7 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("reference body does not exist yet"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
