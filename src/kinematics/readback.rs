@@ -12,9 +12,9 @@ use nalgebra::{DMatrix, DVector, Point3};
 use super::posture::Posture;
 use super::skeleton::{Drive, Skeleton};
 
-/// How many articulations lie between each articulation's distal segment and the root (1 for a
-/// joint on the root).
-fn articulation_depths(skeleton: &Skeleton) -> Vec<usize> {
+/// How many articulations lie between each segment and the root (0 for the root and the segments
+/// rigid with it).
+fn segment_depths(skeleton: &Skeleton) -> Vec<usize> {
     let mut seg_depth = vec![0usize; skeleton.segments.len()];
     for (i, s) in skeleton.segments.iter().enumerate() {
         let parent = s
@@ -23,11 +23,7 @@ fn articulation_depths(skeleton: &Skeleton) -> Vec<usize> {
             .unwrap_or(0);
         seg_depth[i] = parent + usize::from(s.articulation.is_some());
     }
-    skeleton
-        .articulations
-        .iter()
-        .map(|a| seg_depth.get(a.distal).copied().unwrap_or(0))
-        .collect()
+    seg_depth
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -86,10 +82,15 @@ pub fn read_back(
         }
         theta
     };
-    let residual = |x: &DVector<f64>| {
+    let seg_depth = segment_depths(skeleton);
+    // Residuals of the landmarks on segments at most `limit` joints from the root (others 0).
+    let residual_to = |x: &DVector<f64>, limit: usize| {
         let pose = skeleton.forward_rad(&full(x));
         let mut r = DVector::zeros(3 * used.len());
         for (k, (s, p, m)) in used.iter().enumerate() {
+            if seg_depth[*s] > limit {
+                continue;
+            }
             let q = pose.world_from_segment[*s] * p;
             for a in 0..3 {
                 r[3 * k + a] = q[a] - m[a];
@@ -97,22 +98,27 @@ pub fn read_back(
         }
         r
     };
-    let jacobian = |x: &DVector<f64>, columns: &[usize]| {
+    let jacobian = |x: &DVector<f64>, columns: &[usize], limit: usize| {
         let h = 1e-6;
         let mut j = DMatrix::zeros(3 * used.len(), columns.len());
         for (k, &c) in columns.iter().enumerate() {
             let (mut xp, mut xm) = (x.clone(), x.clone());
             xp[c] += h;
             xm[c] -= h;
-            let d = (residual(&xp) - residual(&xm)) / (2.0 * h);
+            let d = (residual_to(&xp, limit) - residual_to(&xm, limit)) / (2.0 * h);
             j.set_column(k, &d);
         }
         j
     };
 
-    // Proximal joints first: stage d frees the motions whose nearest articulation is at most d
-    // joints from the root, so that a distal joint cannot take up what a proximal one should.
-    let depth = articulation_depths(skeleton);
+    // Proximal joints first: stage d fits the motions whose nearest articulation is at most d joints
+    // from the root, to the landmarks of the segments that far out, so that a distal joint cannot
+    // take up what a proximal one should; the last stage fits everything to every landmark.
+    let depth: Vec<usize> = skeleton
+        .articulations
+        .iter()
+        .map(|a| seg_depth.get(a.distal).copied().unwrap_or(0))
+        .collect();
     let motion_depth: Vec<usize> = free
         .iter()
         .map(|&i| {
@@ -130,17 +136,23 @@ pub fn read_back(
         .filter(|&d| d != usize::MAX)
         .max()
         .unwrap_or(0);
+    let all_depths = seg_depth.iter().copied().max().unwrap_or(0);
     let mut x = DVector::zeros(n);
-    let mut r = residual(&x);
-    let mut cost = r.norm_squared();
     for stage in 1..=max_depth {
+        let limit = if stage == max_depth {
+            all_depths
+        } else {
+            stage
+        };
+        let mut r = residual_to(&x, limit);
+        let mut cost = r.norm_squared();
         let active: Vec<usize> = (0..n).filter(|&k| motion_depth[k] <= stage).collect();
         let mut lambda = 1e-3;
         for _ in 0..200 {
             if cost < 1e-20 {
                 break;
             }
-            let j = jacobian(&x, &active);
+            let j = jacobian(&x, &active, limit);
             let a = j.transpose() * &j;
             let g = j.transpose() * &r;
             let mut step_taken = None;
@@ -163,7 +175,7 @@ pub fn read_back(
                 for (k, &c) in active.iter().enumerate() {
                     x_new[c] += delta[k];
                 }
-                let r_new = residual(&x_new);
+                let r_new = residual_to(&x_new, limit);
                 let c_new = r_new.norm_squared();
                 if c_new < cost {
                     x = x_new;
@@ -183,7 +195,9 @@ pub fn read_back(
     }
 
     let all: Vec<usize> = (0..n).collect();
-    let j = jacobian(&x, &all);
+    let j = jacobian(&x, &all, all_depths);
+    let r = residual_to(&x, all_depths);
+    let cost = r.norm_squared();
     let mut posture = Posture::new();
     let mut unobserved = Vec::new();
     for (k, &i) in free.iter().enumerate() {
