@@ -1070,11 +1070,18 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     let before = std::fs::read_to_string(&deck).expect("read");
     let after = std::fs::read_to_string(&out_k).expect("read");
     assert_eq!(before.lines().count(), after.lines().count());
-    let changed = before
-        .lines()
-        .zip(after.lines())
-        .filter(|(a, b)| a != b)
-        .count();
+    // Only lines of the *NODE block differ.
+    let mut keyword = "";
+    let mut changed = 0;
+    for (a, b) in before.lines().zip(after.lines()) {
+        if a.starts_with('*') {
+            keyword = a;
+        }
+        if a != b {
+            assert_eq!(keyword, "*NODE", "{a} -> {b}");
+            changed += 1;
+        }
+    }
     assert!(changed > 20, "node lines changed");
 
     // Read back: the posed model relative to the input gives the posture again.
@@ -1154,4 +1161,42 @@ fn anatomical_angles_read_the_reference_posture() {
         let id = format!("shoulder_{side}.abduction");
         assert!((got[&id] - standing[&id] - 45.0).abs() < 1e-6);
     }
+}
+
+#[test]
+fn user_joint_files_override_and_are_checked() {
+    let knee = JOINT_FILES[1].1.replace(
+        r#""range_deg": {"positive": 135, "negative": 10}"#,
+        r#""range_deg": {"positive": 160, "negative": 5}"#,
+    );
+    assert_ne!(knee, JOINT_FILES[1].1, "the replacement applies");
+    let cat = Catalog::with_overrides(&[("my_knee.json", knee.as_bytes())]).expect("override");
+    assert_eq!(cat.joints.len(), 19);
+    assert_eq!(
+        cat.motion("knee_l.flexion")
+            .and_then(|m| m.range_deg)
+            .map(|r| r.positive),
+        Some(160.0)
+    );
+    let e = Catalog::with_overrides(&[("broken.json", b"{\"version\": 1}")]).expect_err("bad");
+    assert!(e.to_string().starts_with("broken.json: "), "{e}");
+
+    // A joint hanging from a segment that is not in the tree is refused by name, not a panic.
+    let tail = r#"{"version": 1, "joint": "tail", "title": "tail", "sides": "none",
+      "proximal": "sacrum", "distal": "coccyx", "rotation_order": ["tail.flexion"], "isb": "none",
+      "motions": [{"id": "tail.flexion", "positive": "flexion", "negative": "extension",
+        "plane": "sagittal", "axis": {"through": ["asis_r", "asis_l"]},
+        "range_deg": {"positive": 10, "negative": 10}, "range_source": "made up",
+        "teaching": "A made-up joint for a test. It has an axis through the two iliac spines and no limits worth teaching."}]}"#;
+    let cat = Catalog::with_overrides(&[("tail.json", tail.as_bytes())]).expect("loads");
+    let fig = stick_figure();
+    let landmarks = fig.binding.landmarks_on(&fig.model).expect("landmarks");
+    let mut segments: BTreeSet<String> = fig.binding.segments.keys().cloned().collect();
+    segments.insert("sacrum".into());
+    segments.insert("coccyx".into());
+    let e = Skeleton::build(&cat, &landmarks, &segments).expect_err("unrooted");
+    assert!(
+        e.to_string().contains("coccyx") && e.to_string().contains("not connected"),
+        "{e}"
+    );
 }

@@ -182,10 +182,9 @@ impl Skeleton {
                 need_segment(&level.distal, &j.joint)?;
                 let mut raw: BTreeMap<&str, (Point3<f64>, Vector3<f64>)> = BTreeMap::new();
                 // Axes without cross references first, then the cross products that use them.
-                let mut keys: Vec<&String> = level.axes.keys().collect();
-                keys.sort_by_key(|k| !level.axes[*k].motion_refs().is_empty());
-                for m in keys {
-                    let axis = &level.axes[m];
+                let mut keys: Vec<(&String, &AxisSpec)> = level.axes.iter().collect();
+                keys.sort_by_key(|(_, a)| !a.motion_refs().is_empty());
+                for (m, axis) in keys {
                     let ctx = Ctx {
                         joint: &j.joint,
                         motion: m,
@@ -196,12 +195,11 @@ impl Skeleton {
                 }
                 // Gram-Schmidt in rotation order: later axes perpendicular to earlier ones.
                 let mut axes: Vec<(usize, Axis)> = Vec::new();
-                for m in j
+                for (m, &(point, d)) in j
                     .rotation_order
                     .iter()
-                    .filter(|m| raw.contains_key(m.as_str()))
+                    .filter_map(|m| raw.get(m.as_str()).map(|v| (m, v)))
                 {
-                    let (point, d) = raw[m.as_str()];
                     let mut v = d;
                     for (_, a) in &axes {
                         v -= a.direction.into_inner() * a.direction.dot(&v);
@@ -217,7 +215,9 @@ impl Skeleton {
                     if v.norm() < 0.05 * d.norm() {
                         return Err(degenerate("it is parallel to an earlier axis of the joint"));
                     }
-                    let mi = index[m.as_str()];
+                    let mi = *index
+                        .get(m.as_str())
+                        .ok_or_else(|| degenerate("it is not a motion of its joint"))?;
                     motions[mi].levels.push(articulations.len());
                     axes.push((
                         mi,
@@ -273,14 +273,22 @@ impl Skeleton {
             .enumerate()
             .map(|(i, n)| (n.as_str(), i))
             .collect();
+        let find = |name: &str| {
+            seg_index
+                .get(name)
+                .copied()
+                .ok_or_else(|| SkeletonError::Unrooted {
+                    segment: name.to_owned(),
+                })
+        };
         let articulations: Vec<Articulation> = articulations
             .into_iter()
             .map(|(p, d, mut a)| {
-                a.proximal = seg_index[p.as_str()];
-                a.distal = seg_index[d.as_str()];
-                a
+                a.proximal = find(&p)?;
+                a.distal = find(&d)?;
+                Ok(a)
             })
-            .collect();
+            .collect::<Result<_, SkeletonError>>()?;
         let segments = names
             .iter()
             .zip(parent_idx)
