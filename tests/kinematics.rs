@@ -1091,6 +1091,15 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     assert!(text.contains("#pose=knee_r.flexion:45\n"), "{text}");
     assert!(text.contains("knee_r.flexion"), "{text}");
 
+    // The posed deck has no binding beside it: the reference's serves (same node ids).
+    let o = repose(&["posture", "read", s(&out_k), "--reference", s(&deck)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("#pose=elbow_l.flexion:30,neck.axial_rotation:20\n"),
+        "{text}"
+    );
+
     // Without --rigid-only, and without a model, it refuses clearly.
     let o = repose(&["pose", s(&glb), "--set", "knee_r.flexion=45", "-o", s(&out)]);
     assert!(!o.status.success());
@@ -1197,6 +1206,46 @@ fn user_joint_files_override_and_are_checked() {
     let e = Skeleton::build(&cat, &landmarks, &segments).expect_err("unrooted");
     assert!(
         e.to_string().contains("coccyx") && e.to_string().contains("not connected"),
+        "{e}"
+    );
+}
+
+#[test]
+fn fe_gltf_carries_the_binding_and_old_calls_are_unchanged() {
+    let fig = stick_figure();
+    let plain = repose::io::fegltf::write_glb(&fig.model).expect("glb");
+    let none = repose::io::fegltf::write_glb_with_binding(&fig.model, None).expect("glb");
+    assert_eq!(plain, none, "write_glb is write_glb_with_binding(None)");
+    let (m, b) = repose::io::fegltf::read_glb_full(&plain).expect("read");
+    assert_eq!(m, fig.model);
+    assert_eq!(b, None);
+    let with =
+        repose::io::fegltf::write_glb_with_binding(&fig.model, Some(&fig.binding.to_value()))
+            .expect("glb");
+    assert_eq!(
+        repose::io::fegltf::read_glb(&with).expect("read"),
+        fig.model
+    );
+    let (_, b) = repose::io::fegltf::read_glb_full(&with).expect("read");
+    let b = Binding::from_value(&b.expect("binding")).expect("parses");
+    assert_eq!(b, fig.binding);
+}
+
+#[test]
+fn a_flat_sphere_is_refused_by_name() {
+    let mut fig = stick_figure();
+    // Four corners of one hex face: coplanar.
+    let face: Vec<u64> = fig.model.elements[0].nodes[..4].to_vec();
+    fig.binding.landmarks.insert(
+        "femoral_head_r".into(),
+        LandmarkDef::Sphere(NodeSource::Ids(face)),
+    );
+    let e = fig
+        .binding
+        .landmarks_on(&fig.model)
+        .expect_err("degenerate");
+    assert!(
+        e.to_string().contains("femoral_head_r") && e.to_string().contains("degenerate"),
         "{e}"
     );
 }

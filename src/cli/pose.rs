@@ -217,7 +217,14 @@ fn binding_of(loaded: &load::Loaded, file: Option<&Path>, model: &Path) -> Resul
 pub fn posture_read(model: &Path, reference: Option<&Path>, binding: Option<&Path>) -> Result<()> {
     let cat = catalog()?;
     let loaded = load::load(model)?;
-    let b = binding_of(&loaded, binding, model)?;
+    let ref_loaded = reference.map(load::load).transpose()?;
+    // The binding: --binding, the model's own, or the reference's (same node ids).
+    let b = match (&ref_loaded, reference) {
+        (Some(r), Some(rp)) if binding.is_none() && loaded.binding.is_none() => {
+            binding_of(r, None, rp)?
+        }
+        _ => binding_of(&loaded, binding, model)?,
+    };
     let landmarks = b
         .landmarks_on(&loaded.model)
         .context("evaluating the landmarks")?;
@@ -230,14 +237,10 @@ pub fn posture_read(model: &Path, reference: Option<&Path>, binding: Option<&Pat
     for (id, deg) in &angles {
         println!("  {id:<30} {deg:8.2}");
     }
-    let Some(ref_path) = reference else {
+    let (Some(ref_loaded), Some(ref_path)) = (ref_loaded, reference) else {
         return Ok(());
     };
-    let ref_loaded = load::load(ref_path)?;
-    let rb = match binding {
-        Some(_) => b,
-        None => binding_of(&ref_loaded, None, ref_path).unwrap_or(b),
-    };
+    let rb = b;
     let skeleton = Skeleton::on_model(&cat, &ref_loaded.model, &rb)?;
     let nodes = rb.segment_nodes(&ref_loaded.model)?;
     let on = rb.landmark_segments(&ref_loaded.model, &nodes);

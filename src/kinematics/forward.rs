@@ -164,3 +164,43 @@ pub fn apply_rigid(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Unit, Vector3};
+
+    #[test]
+    fn distribution_fills_the_first_level_then_shares() {
+        assert_eq!(distribute(30.0, 45.0, 5), (30.0, 0.0));
+        assert_eq!(distribute(-45.0, 45.0, 5), (-45.0, 0.0));
+        assert_eq!(distribute(60.0, 45.0, 5), (45.0, 3.0));
+        assert_eq!(distribute(-60.0, 45.0, 5), (-45.0, -3.0));
+        assert_eq!(distribute(10.0, 0.0, 2), (0.0, 5.0));
+        assert_eq!(distribute(10.0, 5.0, 0), (10.0, 0.0));
+    }
+
+    #[test]
+    fn rotations_about_a_line_across_plus_minus_pi() {
+        let axis = Axis {
+            point: Point3::new(10.0, -85.0, 900.0),
+            direction: Unit::new_normalize(Vector3::new(0.1, -1.0, 0.2)),
+        };
+        let off = Point3::new(30.0, -70.0, 500.0);
+        let r0 = (off - axis.point).norm();
+        for k in -8..=8 {
+            let q = k as f64 * std::f64::consts::FRAC_PI_4 + 1e-9 * k as f64;
+            let t = rotation_about(&axis, q);
+            assert!((t * axis.point - axis.point).norm() < 1e-9);
+            let p = t * off;
+            assert!(p.coords.iter().all(|c| c.is_finite()));
+            assert!(((p - axis.point).norm() - r0).abs() < 1e-9);
+            let back = rotation_about(&axis, -q) * p;
+            assert!((back - off).norm() < 1e-9);
+        }
+        // +pi and -pi are the same rotation.
+        let a = rotation_about(&axis, std::f64::consts::PI) * off;
+        let b = rotation_about(&axis, -std::f64::consts::PI) * off;
+        assert!((a - b).norm() < 1e-9);
+    }
+}

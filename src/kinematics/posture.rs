@@ -295,3 +295,47 @@ impl Posture {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fragments_round_to_two_decimals_and_drop_zeros() {
+        let p = Posture::new()
+            .with("wrist_r.flexion", 0.004)
+            .with("hip_r.flexion", 0.1 + 0.2)
+            .with("elbow_l.flexion", -0.0)
+            .with("knee_l.flexion", 12.345)
+            .with("neck.flexion", -7.0);
+        assert_eq!(
+            p.to_fragment(),
+            "#pose=hip_r.flexion:0.3,knee_l.flexion:12.35,neck.flexion:-7"
+        );
+        assert_eq!(Posture::new().to_fragment(), "#pose=");
+    }
+
+    #[test]
+    fn every_preset_is_valid_json_of_version_1() {
+        let cat = Catalog::builtin().expect("joints load");
+        for (name, text) in PRESET_FILES {
+            let (p, _) = Posture::from_json(text.as_bytes(), &cat).expect(name);
+            let (again, _) = Posture::from_json(p.to_json().as_bytes(), &cat).expect(name);
+            assert_eq!(again, p, "{name}");
+        }
+    }
+
+    #[test]
+    fn bad_fragments_say_why() {
+        let cat = Catalog::builtin().expect("joints load");
+        let e = Posture::from_fragment("#knee_r.flexion:3", &cat).expect_err("prefix");
+        assert!(matches!(e, PostureError::Fragment(_)));
+        let e = Posture::from_fragment("#pose=knee_r.flexion", &cat).expect_err("no colon");
+        assert!(e.to_string().contains("<motion>:<degrees>"));
+        let e = Posture::from_fragment("#pose=knee_r.flexion:1,knee_r.flexion:2", &cat)
+            .expect_err("twice");
+        assert!(e.to_string().contains("twice"));
+        let e = Posture::from_fragment("#pose=patella_r.flexion:10", &cat).expect_err("coupled");
+        assert!(matches!(e, PostureError::Coupled { .. }));
+    }
+}
