@@ -32,12 +32,38 @@ pub const JOINT_FILES: [(&str, &str); 10] = [
 pub const JOINT_FORMAT_VERSION: u64 = 1;
 
 /// A joint file that cannot be used: the file and the JSON field at fault.
-#[derive(Debug, thiserror::Error)]
-#[error("{file}: {field}: {reason}")]
-pub struct SpecError {
-    pub file: String,
-    pub field: String,
-    pub reason: String,
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SpecError {
+    /// Not JSON, or a field of the wrong type, missing or unknown.
+    #[error("{file}: {field}: {reason}")]
+    Json {
+        file: String,
+        field: String,
+        reason: String,
+    },
+    /// Well-formed, but inconsistent (an unknown motion in `rotation_order`, a bad range, ...).
+    #[error("{file}: {field}: {reason}")]
+    Invalid {
+        file: String,
+        field: String,
+        reason: String,
+    },
+}
+
+impl SpecError {
+    /// The file at fault.
+    pub fn file(&self) -> &str {
+        match self {
+            SpecError::Json { file, .. } | SpecError::Invalid { file, .. } => file,
+        }
+    }
+
+    /// The JSON field at fault (`motions[1].axis.direction`).
+    pub fn field(&self) -> &str {
+        match self {
+            SpecError::Json { field, .. } | SpecError::Invalid { field, .. } => field,
+        }
+    }
 }
 
 /// A point from landmarks: one landmark, or the midpoint (mean) of several.
@@ -213,7 +239,7 @@ pub struct JointSpec {
 }
 
 fn err(file: &str, field: impl Into<String>, reason: impl Into<String>) -> SpecError {
-    SpecError {
+    SpecError::Invalid {
         file: file.to_owned(),
         field: field.into(),
         reason: reason.into(),
@@ -380,15 +406,15 @@ impl JointSpec {
         let de = &mut serde_json::Deserializer::from_slice(bytes);
         let spec: JointSpec = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
-            err(
-                file,
-                if path == "." {
+            SpecError::Json {
+                file: file.to_owned(),
+                field: if path == "." {
                     "(top level)".into()
                 } else {
                     path
                 },
-                e.inner().to_string(),
-            )
+                reason: e.inner().to_string(),
+            }
         })?;
         spec.validate(file)?;
         Ok(spec)
@@ -747,6 +773,10 @@ mod tests {
         assert!(
             s.starts_with("hip.json: motions[0].range_deg.positive"),
             "{s}"
+        );
+        assert_eq!(
+            (e.file(), e.field()),
+            ("hip.json", "motions[0].range_deg.positive")
         );
         let text = JOINT_FILES[0].1.replace(
             "\"hip_r.abduction\", \"hip_r.internal",
