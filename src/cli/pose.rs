@@ -20,6 +20,15 @@ pub fn joints() -> Result<()> {
     let mut out = String::new();
     for j in &cat.joints {
         let _ = writeln!(out, "{} ({})", j.joint, j.title);
+        match (&j.region, &j.region_note) {
+            (Some(r), _) => {
+                let _ = writeln!(out, "  region  {} mm around {}", r.radius_mm, r.centre);
+            }
+            (None, Some(note)) => {
+                let _ = writeln!(out, "  region  {note}");
+            }
+            (None, None) => {}
+        }
         let levels = j.articulations();
         for m in &j.motions {
             let _ = writeln!(

@@ -98,7 +98,8 @@ pub struct Motion {
     pub spec: MotionSpec,
     pub joint: String,
     pub drive: Drive,
-    /// (articulation index, share) pairs for a distributed motion: see [`super::forward`].
+    /// The articulations with an axis for this motion (several for a distributed neck motion; how
+    /// the angle is shared is in `spec.distribution`).
     pub levels: Vec<usize>,
 }
 
