@@ -738,17 +738,54 @@ fn read_back_recovers_every_motion_within_0_1_deg() {
             assert!(got.rms_mm < 1e-6, "{id}: rms {}", got.rms_mm);
         }
     }
-    // A whole posture at once.
-    let (driver, _) = Posture::from_json(PRESET_FILES[2].1.as_bytes(), &r.catalog).expect("driver");
-    let posture = driver
-        .with("knee_l.internal_rotation", -15.0)
-        .with("neck.axial_rotation", 50.0);
-    let got = r.read(&posture);
-    for id in &free {
-        let want = posture.angles_deg.get(id).copied().unwrap_or(0.0);
-        assert!((got.posture.angles_deg[id] - want).abs() < 0.1, "{id}");
+    // Whole postures at once: every preset, the driver with more, and one with every motion set.
+    let mut postures: Vec<Posture> = PRESET_FILES
+        .iter()
+        .map(|(_, t)| {
+            Posture::from_json(t.as_bytes(), &r.catalog)
+                .expect("preset")
+                .0
+        })
+        .collect();
+    let driver = postures[2].clone();
+    postures.push(
+        driver
+            .with("knee_l.internal_rotation", -15.0)
+            .with("neck.axial_rotation", 50.0),
+    );
+    let mut all = Posture::new();
+    for (k, id) in free.iter().enumerate() {
+        let range = r
+            .catalog
+            .motion(id)
+            .and_then(|m| m.range_deg)
+            .expect("range");
+        let sign = if k % 2 == 0 || range.negative == 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let limit = if sign > 0.0 {
+            range.positive
+        } else {
+            range.negative
+        };
+        all = all.with(id, sign * 0.3 * limit);
     }
-    assert!(got.unobserved.is_empty(), "{:?}", got.unobserved);
+    postures.push(all);
+    for posture in postures {
+        let got = r.read(&posture);
+        for id in &free {
+            let want = posture.angles_deg.get(id).copied().unwrap_or(0.0);
+            let have = got.posture.angles_deg[id];
+            assert!(
+                (have - want).abs() < 0.1,
+                "{:?}: {id} = {want}, read {have}",
+                posture.description
+            );
+        }
+        assert!(got.unobserved.is_empty(), "{:?}", got.unobserved);
+    }
 }
 
 #[test]
