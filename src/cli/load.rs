@@ -13,6 +13,20 @@ pub struct Loaded {
     pub model: FeModel,
     pub deck: Option<Deck>,
     pub warnings: Vec<Warning>,
+    /// The model's binding (`docs/binding.md`) as JSON: the FE-glTF's `extras.repose.binding`, or
+    /// for a deck `NAME.binding.json` beside `NAME.k`; with where it came from.
+    pub binding: Option<(serde_json::Value, String)>,
+}
+
+/// The binding file beside a deck: `model.k` -> `model.binding.json`.
+pub fn sidecar_binding_path(deck: &Path) -> PathBuf {
+    deck.with_extension("binding.json")
+}
+
+/// Read a binding file as JSON (parsed into a `Binding` by the caller).
+pub fn read_binding_file(path: &Path) -> Result<serde_json::Value> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_slice(&bytes).with_context(|| format!("{}: not valid JSON", path.display()))
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -53,19 +67,29 @@ pub fn load_with(path: &Path, follow_includes: bool) -> Result<Loaded> {
                 &mut loader,
                 &ReadOptions { follow_includes },
             )?;
+            let sidecar = sidecar_binding_path(path);
+            let binding = if sidecar.is_file() {
+                Some((read_binding_file(&sidecar)?, sidecar.display().to_string()))
+            } else {
+                None
+            };
             Ok(Loaded {
                 model: deck.model.clone(),
                 warnings: deck.warnings.clone(),
                 deck: Some(deck),
+                binding,
             })
         }
         FileKind::Glb => {
-            let model = repose::io::fegltf::read_glb(&bytes)
+            let (model, attachments) = repose::io::fegltf::read_glb_with(&bytes)
                 .with_context(|| format!("{}", path.display()))?;
+            let binding = attachments.get("binding").cloned();
             Ok(Loaded {
                 model,
                 deck: None,
                 warnings: Vec::new(),
+                binding: binding
+                    .map(|b| (b, format!("{} (extras.repose.binding)", path.display()))),
             })
         }
     }
@@ -121,7 +145,15 @@ pub fn save(
             for (n, p) in model.nodes.iter_mut().zip(positions) {
                 n.pos = *p;
             }
-            vec![(out_name, repose::io::fegltf::write_glb(&model)?)]
+            let attachments: repose::io::fegltf::Attachments = loaded
+                .binding
+                .iter()
+                .map(|(b, _)| ("binding".to_string(), b.clone()))
+                .collect();
+            vec![(
+                out_name,
+                repose::io::fegltf::write_glb_with(&model, &attachments)?,
+            )]
         }
         FileKind::Keyword if nodes_only => vec![(
             out_name,

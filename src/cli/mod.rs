@@ -1,6 +1,7 @@
 //! Subcommands of the `repose` CLI.
 
 mod load;
+mod pose;
 mod quality;
 
 use std::path::PathBuf;
@@ -50,6 +51,60 @@ enum Command {
     Quality(quality::QualityArgs),
     /// Quality over a range of one motion, in the form of the positioning paper's Table I.
     Sweep(quality::SweepArgs),
+    /// List every motion of joints/: its axis landmarks, normal range and source.
+    Joints,
+    /// Postures: JSON files and URL fragments.
+    Posture {
+        #[command(subcommand)]
+        command: PostureCommand,
+    },
+    /// Move a model's bones to a posture (angles in degrees, relative to the model's reference).
+    Pose {
+        /// Input model (.k, .key, .dyn or .glb). Required for now: the default reference body does
+        /// not exist yet.
+        model: Option<PathBuf>,
+        /// One angle, MOTION=DEGREES (repeatable), e.g. --set knee_r.flexion=30.
+        #[arg(long, value_name = "MOTION=DEG")]
+        set: Vec<String>,
+        /// A posture file (or a `#pose=...` URL fragment); --set values override it.
+        #[arg(long, value_name = "FILE")]
+        posture: Option<String>,
+        /// Mirror the posture left to right first.
+        #[arg(long)]
+        mirror: bool,
+        /// Move only the bone segments' nodes rigidly; other nodes stay. Needed until the
+        /// soft-tissue smoothing exists.
+        #[arg(long)]
+        rigid_only: bool,
+        /// The binding file (default: NAME.binding.json beside a deck, extras.repose.binding in .glb).
+        #[arg(long, value_name = "FILE")]
+        binding: Option<PathBuf>,
+        /// Output file (.glb, .k, .key or .dyn); a deck input keeps every other byte.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum PostureCommand {
+    /// Validate a posture file (or URL fragment): print it, warn about angles beyond the normal
+    /// range, exit 1 on an error.
+    Check {
+        /// Posture JSON file, or a `#pose=...` URL fragment.
+        file: String,
+    },
+    /// Read a model's angles from its landmarks: its anatomical angles (its reference posture) and,
+    /// with --reference, the posture that takes the reference model to it.
+    Read {
+        /// The model to read (.k, .key, .dyn or .glb).
+        model: PathBuf,
+        /// The same model in its reference posture (same node ids).
+        #[arg(long, value_name = "MODEL")]
+        reference: Option<PathBuf>,
+        /// The binding file (default: the model's own).
+        #[arg(long, value_name = "FILE")]
+        binding: Option<PathBuf>,
+    },
 }
 
 pub fn main() -> ExitCode {
@@ -70,6 +125,35 @@ pub fn main() -> ExitCode {
             load::load(&args.model).and_then(|m| quality::run_quality(&args, &m.model))
         }
         Command::Sweep(args) => quality::run_sweep(&args),
+        Command::Joints => pose::joints(),
+        Command::Posture {
+            command: PostureCommand::Check { file },
+        } => pose::posture_check(&file),
+        Command::Posture {
+            command:
+                PostureCommand::Read {
+                    model,
+                    reference,
+                    binding,
+                },
+        } => pose::posture_read(&model, reference.as_deref(), binding.as_deref()),
+        Command::Pose {
+            model,
+            set,
+            posture,
+            mirror,
+            rigid_only,
+            binding,
+            output,
+        } => pose::pose(pose::PoseArgs {
+            model,
+            set,
+            posture,
+            mirror,
+            rigid_only,
+            binding,
+            output,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

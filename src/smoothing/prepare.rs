@@ -131,7 +131,7 @@ pub fn prepare(
         }
     }
     for r in regions {
-        if !(r.radius.is_finite() && r.radius > 0.0) || !r.centre.iter().all(|c| c.is_finite()) {
+        if !(r.radius.is_finite() && r.radius > 0.0 && r.centre.iter().all(|c| c.is_finite())) {
             return Err(PrepareError::BadRegion {
                 name: r.name.clone(),
                 why: format!(
