@@ -1141,10 +1141,43 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
         "{text}"
     );
 
-    // Without --rigid-only, and without a model, it refuses clearly.
+    // Without --rigid-only the soft tissue of the joint regions follows by kriging, and the bones
+    // land exactly where the rigid-only pose puts them.
+    let rigid = dir.join("rigid45.glb");
+    let o = repose(&[
+        "pose",
+        s(&glb),
+        "--set",
+        "knee_r.flexion=45",
+        "--rigid-only",
+        "-o",
+        s(&rigid),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = repose(&["pose", s(&glb), "--set", "knee_r.flexion=45", "-o", s(&out)]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--rigid-only"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("by kriging"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let smooth = repose::io::fegltf::read_glb(&std::fs::read(&out).expect("read")).expect("glb");
+    let rigid = repose::io::fegltf::read_glb(&std::fs::read(&rigid).expect("read")).expect("glb");
+    let nodes = fig.binding.segment_nodes(&fig.model).expect("nodes");
+    let of = nodes.segment_of();
+    let mut soft_moved = 0;
+    for (i, (a, b)) in smooth.nodes.iter().zip(&rigid.nodes).enumerate() {
+        if of.contains_key(&i) {
+            assert!(
+                dist(a.pos, b.pos) < 1e-9,
+                "bone node {} differs from the rigid pose",
+                a.id
+            );
+        } else if dist(a.pos, fig.model.nodes[i].pos) > 1e-6 {
+            soft_moved += 1;
+        }
+    }
+    assert!(soft_moved > 0, "no soft-tissue node followed the knee");
     let o = repose(&[
         "pose",
         s(&glb),

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
+use repose::smoothing::{Positioner, PrepareOptions};
 
 use super::load;
 
@@ -145,12 +146,6 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     }
     let warnings = posture.validate(&cat)?;
     print_warnings(&warnings);
-    if !args.rigid_only {
-        bail!(
-            "posing with soft-tissue smoothing needs the positioner, which does not exist yet; \
-             pass --rigid-only to move only the bones (soft tissue stays where it is)"
-        );
-    }
     let Some(model_path) = args.model else {
         bail!("give a MODEL (.k or .glb): the default reference body does not exist yet");
     };
@@ -190,13 +185,43 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             eprintln!("warning: segment '{name}' is in no joint of joints/; it stays in place");
         }
     }
-    let pose = skeleton.forward(&posture)?;
     let before = loaded.model.positions();
-    let after = apply_rigid(&before, &nodes, &skeleton, &pose);
+    let (after, how) = if args.rigid_only {
+        let pose = skeleton.forward(&posture)?;
+        (
+            apply_rigid(&before, &nodes, &skeleton, &pose),
+            "rigidly (bones only)".to_string(),
+        )
+    } else {
+        let positioner =
+            Positioner::prepare(&cat, &loaded.model, &binding, &PrepareOptions::default())
+                .with_context(|| {
+                    format!(
+                        "{}: preparing the soft-tissue smoothing",
+                        model_path.display()
+                    )
+                })?;
+        let smoothed: usize = positioner
+            .prepared
+            .regions
+            .iter()
+            .map(|r| r.nodes.len())
+            .sum();
+        let regions = positioner
+            .prepared
+            .regions
+            .iter()
+            .filter(|r| !r.nodes.is_empty())
+            .count();
+        (
+            positioner.pose(&posture)?,
+            format!("(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging)"),
+        )
+    };
     let moved = before.iter().zip(&after).filter(|(a, b)| a != b).count();
     let written = load::save(&loaded, &after, &args.output, false, false)?;
     println!(
-        "{}: {moved} of {} nodes moved rigidly (bones only)",
+        "{}: {moved} of {} nodes moved {how}",
         posture.to_fragment(),
         before.len()
     );

@@ -2,10 +2,12 @@
 
 mod decimate;
 mod kriging;
+mod positioner;
 mod prepare;
 mod table;
 
 pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
+pub use positioner::{Positioner, PositionerError};
 pub use prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region, RegionSetup};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};
