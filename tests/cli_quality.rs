@@ -143,10 +143,13 @@ fn quality_json_of_the_viva_shoes_is_finite_with_parts_and_time_step() {
 }
 
 #[test]
-fn sweep_refuses_until_the_positioner_exists() {
+fn sweep_needs_a_model_with_a_binding() {
+    let dir = temp_dir("sweep");
+    let deck = dir.join("cube.k");
+    std::fs::write(&deck, write_deck(&one_cube(), None).expect("deck")).expect("write");
     let o = repose(&[
         "sweep",
-        "model.k",
+        deck.to_str().expect("utf-8"),
         "--motion",
         "knee_r.flexion",
         "--from",
@@ -159,7 +162,8 @@ fn sweep_refuses_until_the_positioner_exists() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("needs the positioner, not yet implemented"),
+        err.contains("no binding") && err.contains("cube.binding.json"),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }

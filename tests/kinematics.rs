@@ -1331,3 +1331,64 @@ fn a_flat_sphere_is_refused_by_name() {
         "{e}"
     );
 }
+
+#[test]
+fn cli_sweep_prints_the_paper_table_for_a_motion() {
+    let dir = temp_dir("sweep");
+    let fig = stick_figure();
+    let glb = dir.join("figure.glb");
+    let bytes = repose::io::fegltf::write_glb_with(
+        &fig.model,
+        &[("binding".to_string(), fig.binding.to_value())]
+            .into_iter()
+            .collect(),
+    )
+    .expect("glb");
+    std::fs::write(&glb, bytes).expect("write");
+    let args = [
+        "sweep",
+        s(&glb),
+        "--motion",
+        "knee_r.flexion",
+        "--from",
+        "0",
+        "--to",
+        "150",
+        "--step",
+        "50",
+    ];
+    let o = repose(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
+        .collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    assert!(rows[0].trim_start().starts_with("0.00 "), "{text}");
+    assert!(
+        rows[3].contains("150.00*"),
+        "150 deg is beyond the normal range: {text}"
+    );
+    for row in &rows {
+        assert_eq!(row.split_whitespace().count(), 8, "{row}");
+    }
+    let mut rigid = args.to_vec();
+    rigid.push("--rigid-only");
+    assert!(repose(&rigid).status.success());
+    for bad in [["--step", "0"], ["--to", "-10"]] {
+        let mut a = args.to_vec();
+        let at = a.iter().position(|x| *x == bad[0]).expect("flag");
+        a[at + 1] = bad[1];
+        let o = repose(&a);
+        assert!(
+            !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--step"),
+            "{a:?}"
+        );
+    }
+    let mut unknown = args.to_vec();
+    unknown[3] = "knee_r.flexon";
+    let o = repose(&unknown);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown motion 'knee_r.flexon'"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -72,8 +72,7 @@ enum Command {
         /// Mirror the posture left to right first.
         #[arg(long)]
         mirror: bool,
-        /// Move only the bone segments' nodes rigidly; other nodes stay. Needed until the
-        /// soft-tissue smoothing exists.
+        /// Move only the bone segments' nodes rigidly; soft tissue stays where it is.
         #[arg(long)]
         rigid_only: bool,
         /// The binding file (default: NAME.binding.json beside a deck, extras.repose.binding in .glb).

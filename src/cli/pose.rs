@@ -10,7 +10,7 @@ use repose::smoothing::{Positioner, PrepareOptions};
 
 use super::load;
 
-fn catalog() -> Result<Catalog> {
+pub fn catalog() -> Result<Catalog> {
     Catalog::builtin().context("the built-in joint files")
 }
 
@@ -124,7 +124,44 @@ pub struct PoseArgs {
     pub output: PathBuf,
 }
 
-/// `repose pose`: move the bone segments rigidly to a posture and write the model.
+/// A model loaded for posing, with its binding.
+pub struct Setup {
+    pub loaded: load::Loaded,
+    pub binding: Binding,
+    /// Where the binding came from, for messages.
+    pub source: String,
+    pub model_path: PathBuf,
+}
+
+/// Load a model and its binding (`--binding FILE`, or the model's own).
+pub fn setup(model: Option<&Path>, binding: Option<&Path>) -> Result<Setup> {
+    let Some(model_path) = model else {
+        bail!("give a MODEL (.k or .glb): the default reference body does not exist yet");
+    };
+    let mut loaded = load::load(model_path)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {}:{}: {}", w.file, w.line, w.message);
+    }
+    if let Some(b) = binding {
+        loaded.binding = Some((load::read_binding_file(b)?, b.display().to_string()));
+    }
+    let Some((value, source)) = loaded.binding.clone() else {
+        bail!(
+            "{}: no binding; put one in {} or pass --binding FILE (format: docs/binding.md)",
+            model_path.display(),
+            load::sidecar_binding_path(model_path).display()
+        );
+    };
+    let binding = Binding::from_value(&value).with_context(|| source.clone())?;
+    Ok(Setup {
+        loaded,
+        binding,
+        source,
+        model_path: model_path.to_path_buf(),
+    })
+}
+
+/// `repose pose`: move the model to a posture (bones rigidly, soft tissue by kriging) and write it.
 pub fn pose(args: PoseArgs) -> Result<()> {
     let cat = catalog()?;
     let mut posture = match &args.posture {
@@ -146,24 +183,12 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     }
     let warnings = posture.validate(&cat)?;
     print_warnings(&warnings);
-    let Some(model_path) = args.model else {
-        bail!("give a MODEL (.k or .glb): the default reference body does not exist yet");
-    };
-    let mut loaded = load::load(&model_path)?;
-    for w in &loaded.warnings {
-        eprintln!("warning: {}:{}: {}", w.file, w.line, w.message);
-    }
-    if let Some(b) = &args.binding {
-        loaded.binding = Some((load::read_binding_file(b)?, b.display().to_string()));
-    }
-    let Some((value, source)) = &loaded.binding else {
-        bail!(
-            "{}: no binding; put one in {} or pass --binding FILE (format: docs/binding.md)",
-            model_path.display(),
-            load::sidecar_binding_path(&model_path).display()
-        );
-    };
-    let binding = Binding::from_value(value).with_context(|| source.clone())?;
+    let Setup {
+        loaded,
+        binding,
+        source,
+        model_path,
+    } = setup(args.model.as_deref(), args.binding.as_deref())?;
     let skeleton = Skeleton::on_model(&cat, &loaded.model, &binding)
         .with_context(|| format!("{}: evaluating the joints", source))?;
     let nodes = binding

@@ -4,8 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use repose::kinematics::{apply_rigid, Posture, Skeleton};
 use repose::model::Topology;
 use repose::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
+use repose::smoothing::{Positioner, PrepareOptions};
 use repose::FeModel;
 
 /// `repose quality MODEL [--json | --csv FILE]`: mesh quality and explicit time step.
@@ -71,6 +73,12 @@ pub struct SweepArgs {
     /// Angle step, degrees.
     #[arg(long)]
     pub step: f64,
+    /// The binding file (default: NAME.binding.json beside a deck, extras.repose.binding in .glb).
+    #[arg(long, value_name = "FILE")]
+    pub binding: Option<PathBuf>,
+    /// Move only the bones (soft tissue stays): the baseline the smoothing improves on.
+    #[arg(long)]
+    pub rigid_only: bool,
 }
 
 /// Evaluate `model` and print the summary (or JSON); write the CSV if asked.
@@ -120,14 +128,105 @@ fn element_records(report: &QualityReport) -> serde_json::Value {
     serde_json::Value::Array(rows)
 }
 
-/// Refused until the positioner exists.
+/// The positioning paper's Table I for one motion: quality of the posed model at each angle.
 pub fn run_sweep(args: &SweepArgs) -> Result<()> {
-    bail!(
-        "sweep of {} from {} to {} deg needs the positioner, not yet implemented",
+    if !(args.step.is_finite() && args.step > 0.0 && args.from.is_finite() && args.to.is_finite())
+        || args.to < args.from
+    {
+        bail!("--from, --to and --step must be finite with --step > 0 and --from <= --to");
+    }
+    let count = ((args.to - args.from) / args.step + 1e-9).floor() as usize + 1;
+    if count > 1000 {
+        bail!("{count} angles: use a larger --step (at most 1000 angles)");
+    }
+    let cat = super::pose::catalog()?;
+    if cat.motion(&args.motion).is_none() {
+        bail!(
+            "unknown motion '{}' (repose joints lists them)",
+            args.motion
+        );
+    }
+    let s = super::pose::setup(Some(&args.model), args.binding.as_deref())?;
+    let model = &s.loaded.model;
+    let topo = Topology::new(model).context("cannot resolve the model's connectivity")?;
+    let options = QualityOptions::default();
+    let pose: Box<dyn Fn(&Posture) -> Result<Vec<[f64; 3]>>> = if args.rigid_only {
+        let skeleton =
+            Skeleton::on_model(&cat, model, &s.binding).with_context(|| s.source.clone())?;
+        let nodes = s
+            .binding
+            .segment_nodes(model)
+            .with_context(|| s.source.clone())?;
+        let before = model.positions();
+        Box::new(move |p| {
+            Ok(apply_rigid(
+                &before,
+                &nodes,
+                &skeleton,
+                &skeleton.forward(p)?,
+            ))
+        })
+    } else {
+        let positioner = Positioner::prepare(&cat, model, &s.binding, &PrepareOptions::default())
+            .with_context(|| {
+            format!(
+                "{}: preparing the soft-tissue smoothing",
+                s.model_path.display()
+            )
+        })?;
+        Box::new(move |p| Ok(positioner.pose(p)?))
+    };
+    println!(
+        "{} on {} ({}; pre-processor metrics, Jacobian ratio at corner nodes)",
         args.motion,
-        args.from,
-        args.to
-    )
+        s.model_path.display(),
+        if args.rigid_only {
+            "bones only"
+        } else {
+            "soft tissue by kriging"
+        }
+    );
+    println!(
+        "{:>9} {:>12} {:>12} {:>12} {:>14} {:>10} {:>9} {:>12}",
+        "angle",
+        "warpage max",
+        "aspect max",
+        "jacobian min",
+        "time step min",
+        "skew max",
+        "inverted",
+        "scaled J min"
+    );
+    for k in 0..count {
+        let angle = args.from + k as f64 * args.step;
+        let posture = Posture::new().with(&args.motion, angle);
+        let beyond = !posture.validate(&cat)?.is_empty();
+        let positions = pose(&posture)?;
+        let report = evaluate(model, &topo, &positions, &options)?;
+        let stat = |m: Metric, max: bool| {
+            report
+                .overall
+                .metrics
+                .iter()
+                .find(|s| s.metric == m)
+                .and_then(|s| if max { s.max } else { s.min })
+                .map_or_else(|| "-".to_string(), |e| number(e.value))
+        };
+        println!(
+            "{:>8.2}{} {:>12} {:>12} {:>12} {:>14} {:>10} {:>9} {:>12}",
+            angle,
+            if beyond { "*" } else { " " },
+            stat(Metric::WarpageDeg, true),
+            stat(Metric::AspectRatio, true),
+            stat(Metric::JacobianRatio, false),
+            stat(Metric::TimeStep, false),
+            stat(Metric::SkewDeg, true),
+            report.overall.inverted.len(),
+            stat(Metric::ScaledJacobian, false),
+        );
+    }
+    println!("* beyond the normal range of motion");
+    Ok(())
 }
 
 fn fmt_extreme(e: Option<repose::quality::Extreme>) -> String {
