@@ -128,6 +128,9 @@ fn element_records(report: &QualityReport) -> serde_json::Value {
     serde_json::Value::Array(rows)
 }
 
+/// Node positions for a posture.
+type PoseFn = Box<dyn Fn(&Posture) -> Result<Vec<[f64; 3]>>>;
+
 /// The positioning paper's Table I for one motion: quality of the posed model at each angle.
 pub fn run_sweep(args: &SweepArgs) -> Result<()> {
     if !(args.step.is_finite() && args.step > 0.0 && args.from.is_finite() && args.to.is_finite())
@@ -150,7 +153,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
     let model = &s.loaded.model;
     let topo = Topology::new(model).context("cannot resolve the model's connectivity")?;
     let options = QualityOptions::default();
-    let pose: Box<dyn Fn(&Posture) -> Result<Vec<[f64; 3]>>> = if args.rigid_only {
+    let pose: PoseFn = if args.rigid_only {
         let skeleton =
             Skeleton::on_model(&cat, model, &s.binding).with_context(|| s.source.clone())?;
         let nodes = s
