@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every check CI runs: formatting, clippy with warnings denied, all native tests, the wasm32
-# build of the library. Installs what it needs when it is missing (the wasm32 target, the Node
-# packages of package-lock.json).
+# build of the library. Installs what it needs when it is missing (the wasm32 target, scipy for the
+# kriging oracle, the Node packages of package-lock.json).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -10,6 +10,10 @@ step() { printf '\n== %s\n' "$*"; }
 if ! rustup target list --installed 2>/dev/null | grep -qx wasm32-unknown-unknown; then
     step "installing the wasm32-unknown-unknown target"
     rustup target add wasm32-unknown-unknown
+fi
+if ! python3 -c 'import scipy' >/dev/null 2>&1; then
+    step "installing scipy (the independent kriging implementation the tests compare with)"
+    python3 -m pip install --quiet scipy
 fi
 if [ -f package-lock.json ] && ! npm ls --depth=0 >/dev/null 2>&1; then
     step "installing Node packages (package-lock.json)"

@@ -1392,3 +1392,64 @@ fn cli_sweep_prints_the_paper_table_for_a_motion() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown motion 'knee_r.flexon'"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn cli_explain_agrees_with_scipy() {
+    let dir = temp_dir("explain");
+    let fig = stick_figure();
+    let glb = dir.join("figure.glb");
+    let bytes = repose::io::fegltf::write_glb_with(
+        &fig.model,
+        &[("binding".to_string(), fig.binding.to_value())]
+            .into_iter()
+            .collect(),
+    )
+    .expect("glb");
+    std::fs::write(&glb, bytes).expect("write");
+    let out = dir.join("knee.json");
+    let o = repose(&[
+        "explain",
+        s(&glb),
+        "--joint",
+        "knee_r",
+        "--set",
+        "knee_r.flexion=40",
+        "-o",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&out).expect("json")).expect("parses");
+    for key in [
+        "joint",
+        "kernel",
+        "nugget",
+        "control_points",
+        "control_points_posed",
+        "control_segments",
+        "node_ids",
+        "node_positions",
+        "node_positions_posed",
+    ] {
+        assert!(v.get(key).is_some(), "{key} missing");
+    }
+    assert!(
+        v["node_ids"].as_array().is_some_and(|a| !a.is_empty()),
+        "the knee region smooths nodes"
+    );
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/explain_check.py");
+    let check = Command::new("python3")
+        .arg(script)
+        .arg(&out)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        check.status.success(),
+        "scipy check failed (needs `pip install scipy`, which scripts/test.sh does): {}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let o = repose(&["explain", s(&glb), "--joint", "knee_x", "-o", s(&out)]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no region for joint 'knee_x'"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -82,6 +82,27 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Write one joint region's kriging problem and repose's answer as JSON, for independent
+    /// checking (scripts/explain_check.py compares it with scipy).
+    Explain {
+        /// Input model (.k, .key, .dyn or .glb).
+        model: Option<PathBuf>,
+        /// The joint whose region to explain, e.g. knee_r.
+        #[arg(long)]
+        joint: String,
+        /// One angle, MOTION=DEGREES (repeatable).
+        #[arg(long, value_name = "MOTION=DEG")]
+        set: Vec<String>,
+        /// A posture file (or a `#pose=...` URL fragment); --set values override it.
+        #[arg(long, value_name = "FILE")]
+        posture: Option<String>,
+        /// The binding file (default: the model's own).
+        #[arg(long, value_name = "FILE")]
+        binding: Option<PathBuf>,
+        /// Output JSON file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -150,6 +171,21 @@ pub fn main() -> ExitCode {
             posture,
             mirror,
             rigid_only,
+            binding,
+            output,
+        }),
+        Command::Explain {
+            model,
+            joint,
+            set,
+            posture,
+            binding,
+            output,
+        } => pose::explain(pose::ExplainArgs {
+            model,
+            joint,
+            set,
+            posture,
             binding,
             output,
         }),

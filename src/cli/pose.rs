@@ -164,25 +164,7 @@ pub fn setup(model: Option<&Path>, binding: Option<&Path>) -> Result<Setup> {
 /// `repose pose`: move the model to a posture (bones rigidly, soft tissue by kriging) and write it.
 pub fn pose(args: PoseArgs) -> Result<()> {
     let cat = catalog()?;
-    let mut posture = match &args.posture {
-        Some(p) => read_posture(p, &cat)?.0,
-        None => Posture::new(),
-    };
-    for item in &args.set {
-        let (id, deg) = item.split_once('=').with_context(|| {
-            format!("--set {item}: expected MOTION=DEGREES, e.g. knee_r.flexion=30")
-        })?;
-        let deg: f64 = deg
-            .trim()
-            .parse()
-            .with_context(|| format!("--set {item}: '{deg}' is not a number of degrees"))?;
-        posture.angles_deg.insert(id.trim().to_owned(), deg);
-    }
-    if args.mirror {
-        posture = posture.mirrored(&cat);
-    }
-    let warnings = posture.validate(&cat)?;
-    print_warnings(&warnings);
+    let posture = posture_of(&cat, args.posture.as_deref(), &args.set, args.mirror)?;
     let Setup {
         loaded,
         binding,
@@ -269,6 +251,113 @@ fn binding_of(loaded: &load::Loaded, file: Option<&Path>, model: &Path) -> Resul
         })?,
     };
     Binding::from_value(&value).with_context(|| source)
+}
+
+/// A posture from `--posture FILE|#pose=...` and `--set ID=DEG` items (which override the file),
+/// mirrored on request, validated (angles beyond the normal range are warned about).
+pub fn posture_of(
+    cat: &Catalog,
+    file: Option<&str>,
+    set: &[String],
+    mirror: bool,
+) -> Result<Posture> {
+    let mut posture = match file {
+        Some(p) => read_posture(p, cat)?.0,
+        None => Posture::new(),
+    };
+    for item in set {
+        let (id, deg) = item.split_once('=').with_context(|| {
+            format!("--set {item}: expected MOTION=DEGREES, e.g. knee_r.flexion=30")
+        })?;
+        let deg: f64 = deg
+            .trim()
+            .parse()
+            .with_context(|| format!("--set {item}: '{deg}' is not a number of degrees"))?;
+        posture.angles_deg.insert(id.trim().to_owned(), deg);
+    }
+    if mirror {
+        posture = posture.mirrored(cat);
+    }
+    let warnings = posture.validate(cat)?;
+    print_warnings(&warnings);
+    Ok(posture)
+}
+
+pub struct ExplainArgs {
+    pub model: Option<PathBuf>,
+    pub joint: String,
+    pub set: Vec<String>,
+    pub posture: Option<String>,
+    pub binding: Option<PathBuf>,
+    pub output: PathBuf,
+}
+
+/// `repose explain`: one joint region's kriging problem and repose's answer, as JSON, for checking
+/// against an independent implementation (scripts/explain_check.py runs scipy on it).
+pub fn explain(args: ExplainArgs) -> Result<()> {
+    let cat = catalog()?;
+    let posture = posture_of(&cat, args.posture.as_deref(), &args.set, false)?;
+    let s = setup(args.model.as_deref(), args.binding.as_deref())?;
+    let options = PrepareOptions::default();
+    let positioner = Positioner::prepare(&cat, &s.loaded.model, &s.binding, &options)
+        .with_context(|| {
+            format!(
+                "{}: preparing the soft-tissue smoothing",
+                s.model_path.display()
+            )
+        })?;
+    let Some(k) = positioner.regions.iter().position(|r| r.name == args.joint) else {
+        let names: Vec<&str> = positioner.regions.iter().map(|r| r.name.as_str()).collect();
+        bail!(
+            "no region for joint '{}' (joints with regions: {})",
+            args.joint,
+            names.join(", ")
+        );
+    };
+    let region = &positioner.prepared.regions[k];
+    let transforms = positioner.transforms(&posture)?;
+    let apply = |t: &repose::smoothing::Affine, x: &[f64; 3]| {
+        [0, 1, 2].map(|r| t[r][0] * x[0] + t[r][1] * x[1] + t[r][2] * x[2] + t[r][3])
+    };
+    let posed_controls: Vec<[f64; 3]> = region
+        .control_points
+        .iter()
+        .zip(&region.control_segments)
+        .map(|(x, &sg)| transforms.get(sg as usize).map_or(*x, |t| apply(t, x)))
+        .collect();
+    let positions = positioner.prepared.table.pose(&transforms)?;
+    let model = &s.loaded.model;
+    let name = |sg: u32| {
+        positioner
+            .skeleton
+            .segments
+            .get(sg as usize)
+            .map_or("?", |x| x.name.as_str())
+    };
+    let json = serde_json::json!({
+        "joint": args.joint,
+        "posture": posture.to_fragment(),
+        "kernel": options.kernel.name(),
+        "nugget": options.nugget,
+        "centre": positioner.regions[k].centre,
+        "radius": positioner.regions[k].radius,
+        "control_points": region.control_points,
+        "control_points_posed": posed_controls,
+        "control_segments": region.control_segments.iter().map(|&sg| name(sg)).collect::<Vec<_>>(),
+        "node_ids": region.nodes.iter().map(|&i| model.nodes[i].id).collect::<Vec<_>>(),
+        "node_positions": region.nodes.iter().map(|&i| model.nodes[i].pos).collect::<Vec<_>>(),
+        "node_positions_posed": region.nodes.iter().map(|&i| positions[i]).collect::<Vec<_>>(),
+    });
+    std::fs::write(&args.output, serde_json::to_string_pretty(&json)?)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    println!(
+        "{}: {} control points, {} soft-tissue nodes; wrote {}",
+        args.joint,
+        region.control_points.len(),
+        region.nodes.len(),
+        args.output.display()
+    );
+    Ok(())
 }
 
 /// `repose posture read MODEL [--reference REF]`: the anatomical angles of a model from its
