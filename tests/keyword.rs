@@ -666,3 +666,16 @@ fn every_prefix_of_the_shoe_mesh_reads_or_fails_cleanly() {
     }
     assert!(step > 90);
 }
+
+#[test]
+fn joint_node_pairs_of_the_viva_joint_cards() {
+    let m = read_viva("vivaplus-joints.k").model;
+    let pairs = repose::io::keyword::joint_node_pairs(&m);
+    assert_eq!(pairs.len(), 8, "{pairs:?}");
+    assert_eq!(pairs[0].joint_id, Some(1010473));
+    assert_eq!(pairs[0].nodes, (1000003, 1000002));
+    assert_eq!(pairs[2].nodes, (3152212, 9000010));
+    assert!(pairs
+        .iter()
+        .all(|p| p.keyword == "*CONSTRAINED_JOINT_SPHERICAL_ID"));
+}

@@ -1453,3 +1453,59 @@ fn cli_explain_agrees_with_scipy() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no region for joint 'knee_x'"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn cli_pose_reports_and_merges_drifting_joint_pairs() {
+    let dir = temp_dir("pairs");
+    let mut fig = stick_figure();
+    let nodes = fig.binding.segment_nodes(&fig.model).expect("nodes");
+    // Make a femur node coincide with a tibia node, away from the knee axis: a joint pair that
+    // knee flexion pulls apart.
+    let femur = nodes.by_segment["femur_r"][0];
+    let tibia = *nodes.by_segment["tibia_r"].last().expect("tibia node");
+    fig.model.nodes[femur].pos = fig.model.nodes[tibia].pos;
+    let (fid, tid) = (fig.model.nodes[femur].id, fig.model.nodes[tibia].id);
+    let glb = dir.join("figure.glb");
+    let bytes = repose::io::fegltf::write_glb_with(
+        &fig.model,
+        &[("binding".to_string(), fig.binding.to_value())]
+            .into_iter()
+            .collect(),
+    )
+    .expect("glb");
+    std::fs::write(&glb, bytes).expect("write");
+    let out = dir.join("knee45.glb");
+    let o = repose(&[
+        "pose",
+        s(&glb),
+        "--set",
+        "knee_r.flexion=45",
+        "--rigid-only",
+        "-o",
+        s(&out),
+    ]);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(err.contains("joint node pairs drift"), "{err}");
+    assert!(
+        err.contains(&format!("nodes {} and {}", fid.min(tid), fid.max(tid))),
+        "{err}"
+    );
+    let o = repose(&[
+        "pose",
+        s(&glb),
+        "--set",
+        "knee_r.flexion=45",
+        "--rigid-only",
+        "--merge-joints",
+        "-o",
+        s(&out),
+    ]);
+    assert!(o.status.success());
+    let posed = repose::io::fegltf::read_glb(&std::fs::read(&out).expect("read")).expect("glb");
+    assert_eq!(
+        posed.nodes[femur].pos, posed.nodes[tibia].pos,
+        "merged again"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -75,6 +75,10 @@ enum Command {
         /// Move only the bone segments' nodes rigidly; soft tissue stays where it is.
         #[arg(long)]
         rigid_only: bool,
+        /// Merge joint node pairs that were coincident in the reference (nodes of two bones) back
+        /// together when the pose separates them.
+        #[arg(long)]
+        merge_joints: bool,
         /// The binding file (default: NAME.binding.json beside a deck, extras.repose.binding in .glb).
         #[arg(long, value_name = "FILE")]
         binding: Option<PathBuf>,
@@ -163,6 +167,7 @@ pub fn main() -> ExitCode {
             posture,
             mirror,
             rigid_only,
+            merge_joints,
             binding,
             output,
         } => pose::pose(pose::PoseArgs {
@@ -171,6 +176,7 @@ pub fn main() -> ExitCode {
             posture,
             mirror,
             rigid_only,
+            merge_joints,
             binding,
             output,
         }),

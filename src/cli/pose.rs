@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
-use repose::smoothing::{Positioner, PrepareOptions};
+use repose::smoothing::{
+    bone_segments, drifting, joint_pairs, merge, tolerance, Positioner, PrepareOptions,
+};
 
 use super::load;
 
@@ -120,6 +122,7 @@ pub struct PoseArgs {
     pub posture: Option<String>,
     pub mirror: bool,
     pub rigid_only: bool,
+    pub merge_joints: bool,
     pub binding: Option<PathBuf>,
     pub output: PathBuf,
 }
@@ -225,6 +228,34 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             format!("(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging)"),
         )
     };
+    let mut after = after;
+    let (bone, _) = bone_segments(&loaded.model, &nodes, &skeleton);
+    let declared: Vec<(u64, u64)> = repose::io::keyword::joint_node_pairs(&loaded.model)
+        .into_iter()
+        .map(|p| p.nodes)
+        .collect();
+    let pairs = joint_pairs(&loaded.model, &bone, &declared);
+    let tol = tolerance(&loaded.model);
+    let drift = drifting(&loaded.model, &pairs, &after, tol);
+    if !drift.is_empty() {
+        eprintln!(
+            "warning: {} of {} joint node pairs drift by more than {tol:.1e} mm (pairs of two bones off the motion axis):",
+            drift.len(),
+            pairs.len()
+        );
+        for d in drift.iter().take(10) {
+            eprintln!(
+                "  nodes {} and {}: {:.4} mm apart, {:.4} mm in the reference",
+                d.nodes.0, d.nodes.1, d.after, d.before
+            );
+        }
+        if args.merge_joints {
+            let n = merge(&loaded.model, &pairs, &mut after);
+            eprintln!("  merged again: {n} nodes moved to the mean of their coincident group");
+        } else {
+            eprintln!("  pass --merge-joints to merge coincident pairs again on export");
+        }
+    }
     let moved = before.iter().zip(&after).filter(|(a, b)| a != b).count();
     let written = load::save(&loaded, &after, &args.output, false, false)?;
     println!(

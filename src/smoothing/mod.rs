@@ -2,12 +2,14 @@
 
 mod decimate;
 mod kriging;
+mod pairs;
 mod positioner;
 mod prepare;
 mod table;
 
 pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
-pub use positioner::{Positioner, PositionerError};
+pub use pairs::{drifting, joint_pairs, merge, tolerance, Drift, NodePair};
+pub use positioner::{bone_segments, Positioner, PositionerError};
 pub use prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region, RegionSetup};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};

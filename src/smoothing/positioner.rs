@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use super::prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region};
 use super::table::{Affine, PoseError};
-use crate::anatomy::{AnatomyError, Binding};
+use crate::anatomy::{AnatomyError, Binding, SegmentNodes};
 use crate::kinematics::{Catalog, ModelSkeletonError, PointSpec, Posture, PostureError, Skeleton};
 use crate::model::FeModel;
 
@@ -35,6 +35,8 @@ pub struct Positioner {
     pub prepared: Prepared,
     /// The regions, named by joint, in the order of `prepared.regions`.
     pub regions: Vec<Region>,
+    /// The segment of every bone node (by node index).
+    pub bone: Vec<Option<u32>>,
 }
 
 fn point(
@@ -61,6 +63,29 @@ fn point(
     Ok(c)
 }
 
+/// The segment (index into the skeleton's segments) of every bone node, and the bound segments
+/// that are in no joint of the skeleton (their nodes get no segment).
+pub fn bone_segments(
+    model: &FeModel,
+    nodes: &SegmentNodes,
+    skeleton: &Skeleton,
+) -> (Vec<Option<u32>>, Vec<String>) {
+    let mut bone = vec![None; model.nodes.len()];
+    let mut outside = Vec::new();
+    for (name, list) in &nodes.by_segment {
+        let Some(s) = skeleton.segment_index(name) else {
+            outside.push(name.clone());
+            continue;
+        };
+        for &i in list {
+            if let Some(slot) = bone.get_mut(i) {
+                *slot = Some(s as u32);
+            }
+        }
+    }
+    (bone, outside)
+}
+
 impl Positioner {
     /// Evaluate the joints on the model, find every joint's transitional region (its `region` in
     /// `joints/`), and prepare the blend table.
@@ -73,19 +98,9 @@ impl Positioner {
         let skeleton = Skeleton::on_model(catalog, model, binding)?;
         let landmarks = binding.landmarks_on(model)?;
         let nodes = binding.segment_nodes(model)?;
-        let mut bone = vec![None; model.nodes.len()];
-        for (name, list) in &nodes.by_segment {
-            let s =
-                skeleton
-                    .segment_index(name)
-                    .ok_or_else(|| PositionerError::SegmentNotInTree {
-                        segment: name.clone(),
-                    })?;
-            for &i in list {
-                if let Some(slot) = bone.get_mut(i) {
-                    *slot = Some(s as u32);
-                }
-            }
+        let (bone, outside) = bone_segments(model, &nodes, &skeleton);
+        if let Some(segment) = outside.into_iter().next() {
+            return Err(PositionerError::SegmentNotInTree { segment });
         }
         let mut regions = Vec::new();
         for j in &catalog.joints {
@@ -108,6 +123,7 @@ impl Positioner {
             skeleton,
             prepared,
             regions,
+            bone,
         })
     }
 

@@ -4,10 +4,12 @@
 mod degenerate;
 mod expr;
 mod fields;
+mod joints;
 mod read;
 mod write;
 
 pub use fields::{format_real, parse_real, Format};
+pub use joints::{joint_node_pairs, JointPair};
 pub use read::{read_deck, read_model, Deck, DeckFile, Loader, ReadOptions, Warning};
 pub use write::{write_deck, write_node_include};
 
