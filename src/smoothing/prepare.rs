@@ -176,77 +176,35 @@ pub fn prepare(
         })
         .collect();
 
-    let mut setups = Vec::with_capacity(regions.len());
+    let ctx = RegionContext {
+        positions,
+        bone_segment,
+        home: &home,
+        region_of: &region_of,
+        options,
+    };
+    let solve = |(k, r): (usize, &Region)| ctx.solve(k, r);
+    // Regions are independent dense solves: natively they run in parallel.
+    #[cfg(not(target_arch = "wasm32"))]
+    let solved: Vec<RegionSolution> = {
+        use rayon::prelude::*;
+        regions
+            .par_iter()
+            .enumerate()
+            .map(solve)
+            .collect::<Result<_, _>>()?
+    };
+    #[cfg(target_arch = "wasm32")]
+    let solved: Vec<RegionSolution> = regions
+        .iter()
+        .enumerate()
+        .map(solve)
+        .collect::<Result<_, _>>()?;
     let mut blends: Vec<Vec<Term>> = vec![Vec::new(); n];
-    for (k, r) in regions.iter().enumerate() {
-        let nodes: Vec<usize> = (0..n).filter(|&i| region_of[i] == Some(k as u32)).collect();
-        let (inner, outer) = (
-            r.radius * (1.0 + options.bone_reach),
-            r.radius * (1.0 + options.shell),
-        );
-        let mut seen = HashSet::new();
-        let candidates: Vec<usize> = (0..n)
-            .filter(|&i| {
-                let d = d2(&positions[i], &r.centre).sqrt();
-                match bone_segment[i] {
-                    Some(_) => d < inner,
-                    None => region_of[i].is_none() && d >= r.radius && d < outer,
-                }
-            })
-            // Coincident candidates (joint node pairs of two bones) would make the system singular.
-            .filter(|&i| seen.insert(positions[i].map(f64::to_bits)))
-            .collect();
-        let mut setup = RegionSetup {
-            name: r.name.clone(),
-            nodes,
-            control_points: Vec::new(),
-            control_segments: Vec::new(),
-            candidates: candidates.len(),
-        };
-        if setup.nodes.is_empty() {
-            setups.push(setup);
-            continue;
-        }
-        let cand_points: Vec<[f64; 3]> = candidates.iter().map(|&i| positions[i]).collect();
-        let keep = voxel_decimate(&cand_points, options.max_control_points);
-        setup.control_points = keep.iter().map(|&j| cand_points[j]).collect();
-        setup.control_segments = keep.iter().map(|&j| home[candidates[j]]).collect();
-        let kriging = Kriging::new(&setup.control_points, options.kernel, options.nugget).map_err(
-            |source| PrepareError::Kriging {
-                name: r.name.clone(),
-                source,
-            },
-        )?;
-        // Compact the region's segments to 0..m for the solve.
-        let mut used: Vec<u32> = setup.control_segments.clone();
-        used.sort_unstable();
-        used.dedup();
-        let local: Vec<usize> = setup
-            .control_segments
-            .iter()
-            .map(|s| used.binary_search(s).unwrap_or(0))
-            .collect();
-        let queries: Vec<[f64; 3]> = setup.nodes.iter().map(|&i| positions[i]).collect();
-        let h = segment_blend(
-            &kriging,
-            &setup.control_points,
-            &local,
-            used.len(),
-            &queries,
-        )
-        .map_err(|source| PrepareError::Kriging {
-            name: r.name.clone(),
-            source,
-        })?;
-        for (q, &i) in setup.nodes.iter().enumerate() {
-            blends[i] = used
-                .iter()
-                .enumerate()
-                .map(|(s, &segment)| Term {
-                    segment,
-                    h: h[q * used.len() + s],
-                })
-                .collect();
+    let mut setups = Vec::with_capacity(regions.len());
+    for (setup, terms) in solved {
+        for (&i, t) in setup.nodes.iter().zip(terms) {
+            blends[i] = t;
         }
         setups.push(setup);
     }
@@ -269,4 +227,94 @@ pub fn prepare(
         region_of,
         regions: setups,
     })
+}
+
+/// One region's setup and the blend terms of its nodes (aligned with `setup.nodes`).
+type RegionSolution = (RegionSetup, Vec<Vec<Term>>);
+
+/// What every region's solve reads.
+struct RegionContext<'a> {
+    positions: &'a [[f64; 3]],
+    bone_segment: &'a [Option<u32>],
+    home: &'a [u32],
+    region_of: &'a [Option<u32>],
+    options: &'a PrepareOptions,
+}
+
+impl RegionContext<'_> {
+    /// Control points of region `k` (bone nodes near it, the rigid soft tissue of a shell around
+    /// it), decimated, and the kriged blend terms of its nodes.
+    fn solve(&self, k: usize, r: &Region) -> Result<RegionSolution, PrepareError> {
+        let (positions, options) = (self.positions, self.options);
+        let n = positions.len();
+        let nodes: Vec<usize> = (0..n)
+            .filter(|&i| self.region_of[i] == Some(k as u32))
+            .collect();
+        let (inner, outer) = (
+            r.radius * (1.0 + options.bone_reach),
+            r.radius * (1.0 + options.shell),
+        );
+        let mut seen = HashSet::new();
+        let candidates: Vec<usize> = (0..n)
+            .filter(|&i| {
+                let d = d2(&positions[i], &r.centre).sqrt();
+                match self.bone_segment[i] {
+                    Some(_) => d < inner,
+                    None => self.region_of[i].is_none() && d >= r.radius && d < outer,
+                }
+            })
+            // Coincident candidates (joint node pairs of two bones) would make the system singular.
+            .filter(|&i| seen.insert(positions[i].map(f64::to_bits)))
+            .collect();
+        let mut setup = RegionSetup {
+            name: r.name.clone(),
+            nodes,
+            control_points: Vec::new(),
+            control_segments: Vec::new(),
+            candidates: candidates.len(),
+        };
+        if setup.nodes.is_empty() {
+            return Ok((setup, Vec::new()));
+        }
+        let cand_points: Vec<[f64; 3]> = candidates.iter().map(|&i| positions[i]).collect();
+        let keep = voxel_decimate(&cand_points, options.max_control_points);
+        setup.control_points = keep.iter().map(|&j| cand_points[j]).collect();
+        setup.control_segments = keep.iter().map(|&j| self.home[candidates[j]]).collect();
+        let err = |source| PrepareError::Kriging {
+            name: r.name.clone(),
+            source,
+        };
+        let kriging =
+            Kriging::new(&setup.control_points, options.kernel, options.nugget).map_err(err)?;
+        // Compact the region's segments to 0..m for the solve.
+        let mut used: Vec<u32> = setup.control_segments.clone();
+        used.sort_unstable();
+        used.dedup();
+        let local: Vec<usize> = setup
+            .control_segments
+            .iter()
+            .map(|s| used.binary_search(s).unwrap_or(0))
+            .collect();
+        let queries: Vec<[f64; 3]> = setup.nodes.iter().map(|&i| positions[i]).collect();
+        let h = segment_blend(
+            &kriging,
+            &setup.control_points,
+            &local,
+            used.len(),
+            &queries,
+        )
+        .map_err(err)?;
+        let terms = (0..setup.nodes.len())
+            .map(|q| {
+                used.iter()
+                    .enumerate()
+                    .map(|(s, &segment)| Term {
+                        segment,
+                        h: h[q * used.len() + s],
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok((setup, terms))
+    }
 }
