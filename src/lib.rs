@@ -3,6 +3,7 @@
 //! The core (model, io, quality, ...) is plain Rust that builds natively and for wasm32; it takes bytes
 //! and returns bytes and never touches the filesystem. The CLI in `src/main.rs` is the only code that does.
 
+pub mod body;
 pub mod io;
 pub mod model;
 

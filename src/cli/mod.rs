@@ -1,5 +1,6 @@
 //! Subcommands of the `repose` CLI.
 
+mod body;
 mod load;
 
 use std::path::PathBuf;
@@ -45,6 +46,21 @@ enum Command {
         #[arg(long)]
         no_includes: bool,
     },
+    /// Build the reference body from the Anny skin and rig (fetch them with scripts/fetch-anny.sh).
+    Body {
+        /// Mesh resolution: coarse (~30k nodes), standard (~150k), fine (~1M).
+        #[arg(long, default_value = "standard")]
+        level: String,
+        /// The Anny data: a folder holding anny/data/... (default: the cache of scripts/fetch-anny.sh).
+        #[arg(long)]
+        anny: Option<PathBuf>,
+        /// Output: .glb (binding inside) or .k (binding beside it as OUT.binding.json).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Print the quality report (JSON).
+        #[arg(long)]
+        report: bool,
+    },
 }
 
 pub fn main() -> ExitCode {
@@ -61,6 +77,12 @@ pub fn main() -> ExitCode {
             json,
             no_includes,
         } => load::info(&file, json, !no_includes),
+        Command::Body {
+            level,
+            anny,
+            output,
+            report,
+        } => body::run(&level, anny.as_deref(), &output, report),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -16,9 +16,9 @@ mod read;
 mod surface;
 mod write;
 
-pub use read::read_glb;
+pub use read::{read_binding, read_glb};
 pub use surface::{node_normals, part_surfaces, six_signed_volume, PartSurface};
-pub use write::write_glb;
+pub use write::{write_glb, write_glb_with_binding};
 
 use crate::model::{ElementKind, PartKind};
 

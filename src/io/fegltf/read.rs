@@ -87,6 +87,19 @@ pub fn read_glb(bytes: &[u8]) -> Result<FeModel, FeGltfError> {
     }
 }
 
+/// The binding stored in an FE-glTF file (`asset.extras.repose.binding`), `None` when it has none.
+pub fn read_binding(bytes: &[u8]) -> Result<Option<Value>, FeGltfError> {
+    let container = glb::split(bytes)?;
+    let value: Value = serde_json::from_slice(container.json)?;
+    Ok(value
+        .get("asset")
+        .and_then(|a| a.get("extras"))
+        .and_then(|e| e.get("repose"))
+        .and_then(|r| r.get("binding"))
+        .filter(|b| !b.is_null())
+        .cloned())
+}
+
 /// `count` fixed-size records from the bufferView that `obj.key` names (absent when `count` is 0).
 fn records<const N: usize>(
     doc: &Doc,

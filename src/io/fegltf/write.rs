@@ -348,6 +348,14 @@ fn repose_json(
 /// Write a model as FE-glTF (GLB). Deterministic: the same model gives the same bytes. Fails only for
 /// models beyond glTF's limits (2^32 - 1 nodes, a 4 GiB file).
 pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
+    write_glb_with_binding(model, None)
+}
+
+/// [`write_glb`] with a binding (`docs/binding.md`) stored as `asset.extras.repose.binding`.
+pub fn write_glb_with_binding(
+    model: &FeModel,
+    binding: Option<&Value>,
+) -> Result<Vec<u8>, FeGltfError> {
     if u32::try_from(model.nodes.len()).map_or(true, |n| n == u32::MAX) {
         return Err(FeGltfError::TooLarge {
             what: "nodes",
@@ -360,7 +368,10 @@ pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
     let display = display(model, &surfaces, &mut bin);
     let (nodes, elements) = fe_arrays(model, &mut bin);
     bin.align();
-    let repose = repose_json(model, nodes, elements, &display.part_mesh);
+    let mut repose = repose_json(model, nodes, elements, &display.part_mesh);
+    if let (Some(b), Value::Object(map)) = (binding, &mut repose) {
+        map.insert("binding".into(), b.clone());
+    }
 
     // A root node turns the model frame (X anterior, Y left, Z up; mm) into glTF's (+Z the front of
     // the asset, +X its left, +Y up; m): the rotation (x, y, z) -> (y, z, x), and a scale of 1/1000.

@@ -1,0 +1,448 @@
+//! The domain (skin, thickened where the grid cannot resolve it) and the grid core: cells whose
+//! nodes all lie at least a third of a grid size inside, made manifold with one-cell-thin parts
+//! opened away.
+
+use super::bones::Joints;
+use super::geom::{add, dist_segment, normalize, scale, sub, V3};
+use super::source::Source;
+use super::surface::Surface;
+use super::BodyError;
+
+/// A capsule: segment `a`-`b`, radius `r` (mm).
+#[derive(Clone, Copy, Debug)]
+pub struct Capsule {
+    pub a: V3,
+    pub b: V3,
+    pub r: f64,
+}
+
+impl Capsule {
+    pub fn sd(&self, p: V3) -> f64 {
+        self.r - dist_segment(p, self.a, self.b)
+    }
+    /// The closest point on the capsule's surface.
+    pub fn surface_point(&self, p: V3) -> V3 {
+        let ab = sub(self.b, self.a);
+        let l2 = super::geom::dot(ab, ab);
+        let t = if l2 > 0.0 {
+            (super::geom::dot(sub(p, self.a), ab) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let c = add(self.a, scale(ab, t));
+        let mut d = normalize(sub(p, c));
+        if d == [0.0; 3] {
+            d = [1.0, 0.0, 0.0];
+        }
+        add(c, scale(d, self.r))
+    }
+}
+
+/// What the mesh fills: the inside of the skin united with the mittens (capsules around the hands
+/// and forearms that keep them at least a few cells thick), and the grid.
+pub struct Domain {
+    pub skin: Surface,
+    pub mittens: Vec<Capsule>,
+    pub h: f64,
+    /// Position of grid node (0, 0, 0).
+    pub origin: V3,
+    /// Cells along x, y, z.
+    pub n: [usize; 3],
+}
+
+/// The grid core: occupied cells.
+pub struct Core {
+    pub occupied: Vec<bool>,
+}
+
+/// Most cells a grid may hold (about 4 GB of working memory beyond this).
+const MAX_CELLS: usize = 60_000_000;
+
+impl Domain {
+    pub fn new(source: &Source, joints: &Joints, h: f64) -> Domain {
+        let skin = Surface::new(
+            source.skin.vertices.clone(),
+            source.skin.triangles.clone(),
+            (2.0 * h).max(10.0),
+        );
+        let r = (2.4 * h).max(11.0);
+        let mut mittens = Vec::new();
+        for side in [super::bones::Side::L, super::bones::Side::R] {
+            let s = joints.side(side);
+            mittens.push(Capsule {
+                a: s.wrist,
+                b: s.hand_end_inner,
+                r,
+            });
+            mittens.push(Capsule {
+                a: s.elbow,
+                b: s.wrist,
+                r,
+            });
+            mittens.push(Capsule {
+                a: s.knee,
+                b: s.ankle,
+                r,
+            });
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in &source.skin.vertices {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        for c in &mittens {
+            for p in [c.a, c.b] {
+                for a in 0..3 {
+                    lo[a] = lo[a].min(p[a] - c.r);
+                    hi[a] = hi[a].max(p[a] + c.r);
+                }
+            }
+        }
+        // Y: an odd number of cells centred on the midplane, so that a cell column lies on it.
+        let half = (hi[1].max(-lo[1]) / h).ceil() + 1.0;
+        let ny = 2 * half as usize + 1;
+        let oy = -(ny as f64) / 2.0 * h;
+        let ox = (lo[0] / h).floor() * h - h;
+        let oz = (lo[2] / h).floor() * h - h;
+        let nx = ((hi[0] - ox) / h).ceil() as usize + 2;
+        let nz = ((hi[2] - oz) / h).ceil() as usize + 2;
+        Domain {
+            skin,
+            mittens,
+            h,
+            origin: [ox, oy, oz],
+            n: [nx, ny, nz],
+        }
+    }
+
+    pub fn node_pos(&self, i: usize, j: usize, k: usize) -> V3 {
+        [
+            self.origin[0] + i as f64 * self.h,
+            self.origin[1] + j as f64 * self.h,
+            self.origin[2] + k as f64 * self.h,
+        ]
+    }
+
+    pub fn cell_centre(&self, c: usize) -> V3 {
+        let [i, j, k] = self.cell_ijk(c);
+        [
+            self.origin[0] + (i as f64 + 0.5) * self.h,
+            self.origin[1] + (j as f64 + 0.5) * self.h,
+            self.origin[2] + (k as f64 + 0.5) * self.h,
+        ]
+    }
+
+    pub fn cell_count(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+
+    pub fn cell(&self, i: usize, j: usize, k: usize) -> usize {
+        (k * self.n[1] + j) * self.n[0] + i
+    }
+
+    pub fn cell_ijk(&self, c: usize) -> [usize; 3] {
+        let i = c % self.n[0];
+        let j = (c / self.n[0]) % self.n[1];
+        let k = c / (self.n[0] * self.n[1]);
+        [i, j, k]
+    }
+
+    /// The neighbour of cell `c` by offset, `None` outside the grid.
+    pub fn neighbour(&self, c: usize, d: [isize; 3]) -> Option<usize> {
+        let ijk = self.cell_ijk(c);
+        let mut out = [0usize; 3];
+        for a in 0..3 {
+            let v = ijk[a] as isize + d[a];
+            if v < 0 || v >= self.n[a] as isize {
+                return None;
+            }
+            out[a] = v as usize;
+        }
+        Some(self.cell(out[0], out[1], out[2]))
+    }
+
+    fn mitten_sd(&self, p: V3) -> f64 {
+        self.mittens
+            .iter()
+            .map(|c| c.sd(p))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Signed distance to the domain's surface, positive inside.
+    pub fn sd(&self, p: V3) -> f64 {
+        let m = self.mitten_sd(p);
+        let (_, d) = self.skin.closest(p);
+        let s = if self.skin.inside(p) { d } else { -d };
+        s.max(m)
+    }
+
+    pub fn inside(&self, p: V3) -> bool {
+        self.mitten_sd(p) > 0.0 || self.skin.inside(p)
+    }
+
+    /// The closest point of the domain's surface (skin outside the mittens, mitten surface outside
+    /// the skin).
+    pub fn project(&self, p: V3) -> V3 {
+        let (qs, ds) = self.skin.closest(p);
+        let skin_ok = self.mitten_sd(qs) <= 1e-9;
+        let mut best = if skin_ok { Some((ds, qs)) } else { None };
+        for c in &self.mittens {
+            let q = c.surface_point(p);
+            let d = super::geom::dist(p, q);
+            let others = self
+                .mittens
+                .iter()
+                .filter(|o| !std::ptr::eq(*o, c))
+                .all(|o| o.sd(q) <= 1e-9);
+            if others && !self.skin.inside(q) && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, q));
+            }
+        }
+        best.map_or(qs, |(_, q)| q)
+    }
+}
+
+const FACE_DIRS: [[isize; 3]; 6] = [
+    [-1, 0, 0],
+    [1, 0, 0],
+    [0, -1, 0],
+    [0, 1, 0],
+    [0, 0, -1],
+    [0, 0, 1],
+];
+
+/// The core cells: every node at least `0.35 h` inside the domain, largest face-connected component,
+/// one-cell-thin parts removed and non-manifold edges and vertices filled.
+pub fn core(d: &Domain) -> Result<Core, BodyError> {
+    let cells = d.cell_count();
+    if cells > MAX_CELLS {
+        return Err(BodyError::TooLarge {
+            cells,
+            limit: MAX_CELLS,
+        });
+    }
+    let [nx, ny, nz] = d.n;
+    let delta = 0.35 * d.h;
+    // Node depth test: inside by column parity, then the distance.
+    let nid = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
+    let mut deep = vec![false; (nx + 1) * (ny + 1) * (nz + 1)];
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let p0 = d.node_pos(i, j, 0);
+            let zs = d.skin.z_crossings(p0[0], p0[1]);
+            let mitten_possible = d.mittens.iter().any(|c| {
+                dist_segment(
+                    [p0[0], p0[1], 0.0],
+                    [c.a[0], c.a[1], 0.0],
+                    [c.b[0], c.b[1], 0.0],
+                ) <= c.r + d.h
+            });
+            if zs.is_empty() && !mitten_possible {
+                continue;
+            }
+            for k in 0..=nz {
+                let p = d.node_pos(i, j, k);
+                if d.mitten_sd(p) >= delta {
+                    deep[nid(i, j, k)] = true;
+                    continue;
+                }
+                let above = zs.iter().filter(|&&z| z > p[2]).count();
+                if above % 2 == 0 {
+                    if mitten_possible && d.mitten_sd(p) > -d.h {
+                        deep[nid(i, j, k)] = d.sd(p) >= delta;
+                    }
+                    continue;
+                }
+                let column = zs
+                    .iter()
+                    .map(|z| (z - p[2]).abs())
+                    .fold(f64::INFINITY, f64::min);
+                if column < delta {
+                    if mitten_possible && d.mitten_sd(p) > -d.h {
+                        deep[nid(i, j, k)] = d.sd(p) >= delta;
+                    }
+                    continue;
+                }
+                let (_, dd) = d.skin.closest(p);
+                deep[nid(i, j, k)] = dd.max(d.mitten_sd(p)) >= delta;
+            }
+        }
+    }
+    let mut occ = vec![false; cells];
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let all =
+                    (0..8).all(|c| deep[nid(i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1))]);
+                occ[d.cell(i, j, k)] = all;
+            }
+        }
+    }
+    let dbg = std::env::var_os("REPOSE_BODY_DEBUG").is_some();
+    if dbg {
+        eprintln!(
+            "deep nodes {} cells {}",
+            deep.iter().filter(|&&x| x).count(),
+            occ.iter().filter(|&&x| x).count()
+        );
+    }
+    largest_component(d, &mut occ);
+    if dbg {
+        eprintln!("largest {}", occ.iter().filter(|&&x| x).count());
+    }
+    for _round in 0..30 {
+        let removed = remove_thin(d, &mut occ);
+        let filled = fill_non_manifold(d, &mut occ);
+        if dbg {
+            eprintln!("removed {removed} filled {filled}");
+        }
+        if removed == 0 && filled == 0 {
+            break;
+        }
+    }
+    largest_component(d, &mut occ);
+    if !occ.iter().any(|&o| o) {
+        return Err(BodyError::EmptyCore);
+    }
+    Ok(Core { occupied: occ })
+}
+
+fn largest_component(d: &Domain, occ: &mut [bool]) {
+    let mut label = vec![u32::MAX; occ.len()];
+    let mut best = (0usize, u32::MAX);
+    let mut next = 0u32;
+    let mut stack = Vec::new();
+    for s in 0..occ.len() {
+        if !occ[s] || label[s] != u32::MAX {
+            continue;
+        }
+        label[s] = next;
+        stack.push(s);
+        let mut size = 0;
+        while let Some(c) = stack.pop() {
+            size += 1;
+            for dir in FACE_DIRS {
+                if let Some(nb) = d.neighbour(c, dir) {
+                    if occ[nb] && label[nb] == u32::MAX {
+                        label[nb] = next;
+                        stack.push(nb);
+                    }
+                }
+            }
+        }
+        if size > best.0 {
+            best = (size, next);
+        }
+        next += 1;
+    }
+    for (o, l) in occ.iter_mut().zip(&label) {
+        *o = *o && *l == best.1;
+    }
+}
+
+fn occupied(d: &Domain, occ: &[bool], c: usize, dir: [isize; 3]) -> bool {
+    d.neighbour(c, dir).is_some_and(|n| occ[n])
+}
+
+/// Remove cells that have empty face neighbours on both sides along some axis. Returns the count.
+fn remove_thin(d: &Domain, occ: &mut [bool]) -> usize {
+    let mut removed = 0;
+    loop {
+        let thin: Vec<usize> = (0..occ.len())
+            .filter(|&c| {
+                occ[c]
+                    && (0..3).any(|a| {
+                        let mut m = [0isize; 3];
+                        m[a] = -1;
+                        let mut p = [0isize; 3];
+                        p[a] = 1;
+                        !occupied(d, occ, c, m) && !occupied(d, occ, c, p)
+                    })
+            })
+            .collect();
+        if thin.is_empty() {
+            return removed;
+        }
+        removed += thin.len();
+        for c in thin {
+            occ[c] = false;
+        }
+    }
+}
+
+/// Fill cells until every grid edge and vertex of the core's boundary is manifold. Returns the count.
+fn fill_non_manifold(d: &Domain, occ: &mut [bool]) -> usize {
+    let [nx, ny, nz] = d.n;
+    let mut filled = 0;
+    // Vertices: the 2x2x2 block around each interior grid node.
+    for k in 1..nz {
+        for j in 1..ny {
+            for i in 1..nx {
+                let block: [usize; 8] = std::array::from_fn(|b| {
+                    d.cell(
+                        i - 1 + (b & 1),
+                        j - 1 + ((b >> 1) & 1),
+                        k - 1 + ((b >> 2) & 1),
+                    )
+                });
+                let full: u8 = (0..8).fold(0, |m, b| m | (u8::from(occ[block[b]]) << b));
+                if full == 0 || full == 0xff {
+                    continue;
+                }
+                if connected(full) && connected(!full) {
+                    continue;
+                }
+                for &c in &block {
+                    if !occ[c] {
+                        occ[c] = true;
+                        filled += 1;
+                    }
+                }
+            }
+        }
+    }
+    filled
+}
+
+/// Whether the cells of a 2x2x2 block given by the bit mask are face-connected (bit b: x = b&1,
+/// y = b>>1&1, z = b>>2&1; face neighbours differ in one bit).
+fn connected(mask: u8) -> bool {
+    if mask == 0 {
+        return true;
+    }
+    let start = mask.trailing_zeros() as u8;
+    let mut seen = 1u8 << start;
+    let mut frontier = seen;
+    while frontier != 0 {
+        let mut next = 0u8;
+        for b in 0..8u8 {
+            if frontier & (1 << b) != 0 {
+                for bit in [1u8, 2, 4] {
+                    let nb = b ^ bit;
+                    if mask & (1 << nb) != 0 && seen & (1 << nb) == 0 {
+                        next |= 1 << nb;
+                    }
+                }
+            }
+        }
+        seen |= next;
+        frontier = next;
+    }
+    seen == mask
+}
+
+#[cfg(test)]
+mod tests {
+    use super::connected;
+
+    #[test]
+    fn block_connectivity() {
+        assert!(connected(0b0000_0011));
+        assert!(!connected(0b1000_0001)); // opposite corners
+        assert!(!connected(0b0000_1001)); // diagonal in one layer: an edge-only contact
+        assert!(connected(0b0000_1011));
+        assert!(connected(0xff));
+    }
+}

@@ -1,0 +1,433 @@
+//! The hex mesh: core cells, one pillow layer projected onto the skin, quad shells on the outside;
+//! quality-preserving smoothing and a local node optimisation with an edge-length barrier.
+
+use std::collections::HashMap;
+
+use super::bones::{Placed, FLESH};
+use super::geom::{add, dist, scale, sub, V3};
+use super::grid::{Core, Domain};
+use super::quality::{hex_scaled_jacobian, HEX_EDGES};
+use crate::model::{
+    Element, ElementKind, FeModel, Material, Node, Part, PartKind, Section, SectionKind,
+};
+
+/// The mesh under construction (indices, not ids).
+pub struct HexMesh {
+    pub pos: Vec<V3>,
+    pub hexes: Vec<[u32; 8]>,
+    /// The grid cell of each hex, `u32::MAX` for a pillow hex.
+    pub hex_cell: Vec<u32>,
+    pub quads: Vec<[u32; 4]>,
+    /// Outer (pillow) nodes, which stay on the domain's surface.
+    pub surface: Vec<bool>,
+    /// Nodes of bone cells: never moved.
+    pub frozen: Vec<bool>,
+    /// Grid node index to mesh node, for the core nodes.
+    pub grid_node: HashMap<usize, u32>,
+}
+
+/// Local node numbering of a grid cell (LS-DYNA hex order): offsets (dx, dy, dz).
+const CELL_NODES: [[usize; 3]; 8] = [
+    [0, 0, 0],
+    [1, 0, 0],
+    [1, 1, 0],
+    [0, 1, 0],
+    [0, 0, 1],
+    [1, 0, 1],
+    [1, 1, 1],
+    [0, 1, 1],
+];
+
+/// Faces by outward direction, local nodes counter-clockwise seen from outside.
+const FACES: [([isize; 3], [usize; 4]); 6] = [
+    ([0, 0, -1], [0, 3, 2, 1]),
+    ([0, 0, 1], [4, 5, 6, 7]),
+    ([0, -1, 0], [0, 1, 5, 4]),
+    ([0, 1, 0], [2, 3, 7, 6]),
+    ([-1, 0, 0], [0, 4, 7, 3]),
+    ([1, 0, 0], [1, 2, 6, 5]),
+];
+
+pub fn assemble(core: &Core, d: &Domain, placed: &Placed) -> HexMesh {
+    let [nx, ny, _] = d.n;
+    let gid = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
+    let mut m = HexMesh {
+        pos: Vec::new(),
+        hexes: Vec::new(),
+        hex_cell: Vec::new(),
+        quads: Vec::new(),
+        surface: Vec::new(),
+        frozen: Vec::new(),
+        grid_node: HashMap::new(),
+    };
+    for c in 0..core.occupied.len() {
+        if !core.occupied[c] {
+            continue;
+        }
+        let [i, j, k] = d.cell_ijk(c);
+        let mut hex = [0u32; 8];
+        for (slot, off) in hex.iter_mut().zip(CELL_NODES) {
+            let g = gid(i + off[0], j + off[1], k + off[2]);
+            let next = m.pos.len() as u32;
+            let id = *m.grid_node.entry(g).or_insert(next);
+            if id == next {
+                m.pos.push(d.node_pos(i + off[0], j + off[1], k + off[2]));
+                m.surface.push(false);
+                m.frozen.push(false);
+            }
+            *slot = id;
+        }
+        if placed.cell_bone[c] != FLESH {
+            for &n in &hex {
+                m.frozen[n as usize] = true;
+            }
+        }
+        m.hexes.push(hex);
+        m.hex_cell.push(c as u32);
+    }
+    // Pillow layer.
+    let mut pillow: HashMap<u32, u32> = HashMap::new();
+    let core_hexes = m.hexes.len();
+    for h in 0..core_hexes {
+        let c = m.hex_cell[h] as usize;
+        for (dir, face) in FACES {
+            if d.neighbour(c, dir).is_some_and(|nb| core.occupied[nb]) {
+                continue;
+            }
+            let inner = face.map(|l| m.hexes[h][l]);
+            let outer = inner.map(|n| {
+                let next = m.pos.len() as u32;
+                let id = *pillow.entry(n).or_insert(next);
+                if id == next {
+                    let p = m.pos[n as usize];
+                    m.pos.push(p);
+                    m.surface.push(true);
+                    m.frozen.push(false);
+                }
+                id
+            });
+            m.hexes.push([
+                inner[0], inner[1], inner[2], inner[3], outer[0], outer[1], outer[2], outer[3],
+            ]);
+            m.hex_cell.push(u32::MAX);
+            m.quads.push(outer);
+        }
+    }
+    for n in 0..m.pos.len() {
+        if m.surface[n] {
+            m.pos[n] = d.project(m.pos[n]);
+        }
+    }
+    m
+}
+
+/// Node to hex incidence and node neighbours (hex edges; surface nodes: quad edges).
+struct Adjacency {
+    node_hexes: Vec<Vec<u32>>,
+    neighbours: Vec<Vec<u32>>,
+}
+
+fn adjacency(m: &HexMesh) -> Adjacency {
+    let n = m.pos.len();
+    let mut node_hexes = vec![Vec::new(); n];
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (h, hex) in m.hexes.iter().enumerate() {
+        for &v in hex {
+            node_hexes[v as usize].push(h as u32);
+        }
+        for e in HEX_EDGES {
+            let (a, b) = (hex[e[0]], hex[e[1]]);
+            let (sa, sb) = (m.surface[a as usize], m.surface[b as usize]);
+            // A surface node's smoothing neighbours are its surface neighbours only.
+            if !sa || sb {
+                neighbours[a as usize].push(b);
+            }
+            if !sb || sa {
+                neighbours[b as usize].push(a);
+            }
+        }
+    }
+    for v in &mut neighbours {
+        v.sort_unstable();
+        v.dedup();
+    }
+    Adjacency {
+        node_hexes,
+        neighbours,
+    }
+}
+
+fn hex_points(m: &HexMesh, h: u32) -> [V3; 8] {
+    m.hexes[h as usize].map(|v| m.pos[v as usize])
+}
+
+/// The worst scaled Jacobian of the hexes at node `v`, or minus infinity when an incident edge is
+/// shorter than `min_edge` (the barrier).
+fn node_quality(m: &HexMesh, adj: &Adjacency, v: usize, min_edge: f64) -> f64 {
+    let mut q = f64::INFINITY;
+    for &h in &adj.node_hexes[v] {
+        let p = hex_points(m, h);
+        q = q.min(hex_scaled_jacobian(&p));
+        let hex = &m.hexes[h as usize];
+        for e in HEX_EDGES {
+            if hex[e[0]] as usize == v || hex[e[1]] as usize == v {
+                if dist(p[e[0]], p[e[1]]) < min_edge {
+                    return f64::NEG_INFINITY;
+                }
+            }
+        }
+    }
+    q
+}
+
+/// Try moving node `v` to `p`; keep it when the node quality does not drop. Returns the quality.
+fn try_move(m: &mut HexMesh, adj: &Adjacency, v: usize, p: V3, q_old: f64, min_edge: f64) -> f64 {
+    let old = m.pos[v];
+    m.pos[v] = p;
+    let q = node_quality(m, adj, v, min_edge);
+    if q > q_old {
+        q
+    } else {
+        m.pos[v] = old;
+        q_old
+    }
+}
+
+pub fn improve(m: &mut HexMesh, d: &Domain) {
+    let adj = adjacency(m);
+    let h = d.h;
+    let min_edge = 0.15 * h;
+    let n = m.pos.len();
+    // Movable: not frozen, within three edges of the surface.
+    let mut ring = vec![u8::MAX; n];
+    let mut frontier: Vec<usize> = (0..n).filter(|&v| m.surface[v]).collect();
+    for &v in &frontier {
+        ring[v] = 0;
+    }
+    for r in 1..=3u8 {
+        let mut next = Vec::new();
+        for &v in &frontier {
+            for &h2 in &adj.node_hexes[v] {
+                for &w in &m.hexes[h2 as usize] {
+                    if ring[w as usize] == u8::MAX {
+                        ring[w as usize] = r;
+                        next.push(w as usize);
+                    }
+                }
+            }
+        }
+        next.sort_unstable();
+        frontier = next;
+    }
+    let movable: Vec<usize> = (0..n)
+        .filter(|&v| ring[v] != u8::MAX && !m.frozen[v])
+        .collect();
+    // Quality-preserving Laplacian smoothing.
+    for _ in 0..6 {
+        for &v in &movable {
+            let nb = &adj.neighbours[v];
+            if nb.is_empty() {
+                continue;
+            }
+            let mut c = [0.0; 3];
+            for &w in nb {
+                c = add(c, m.pos[w as usize]);
+            }
+            let mut c = scale(c, 1.0 / nb.len() as f64);
+            if m.surface[v] {
+                c = d.project(c);
+            }
+            let q = node_quality(m, &adj, v, min_edge);
+            try_move(m, &adj, v, c, q, min_edge);
+        }
+    }
+    // Local optimisation of the nodes of poor hexes: pattern search.
+    for _round in 0..8 {
+        let mut bad: Vec<(f64, usize)> = Vec::new();
+        let mut mark = vec![false; n];
+        for (hi, hex) in m.hexes.iter().enumerate() {
+            let q = hex_scaled_jacobian(&hex_points(m, hi as u32));
+            if q < 0.45 {
+                for &v in hex {
+                    let v = v as usize;
+                    if !mark[v] && !m.frozen[v] {
+                        mark[v] = true;
+                        bad.push((q, v));
+                    }
+                }
+            }
+        }
+        if bad.is_empty() {
+            break;
+        }
+        bad.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for &(_, v) in &bad {
+            optimise_node(m, &adj, d, v, min_edge);
+        }
+    }
+}
+
+fn optimise_node(m: &mut HexMesh, adj: &Adjacency, d: &Domain, v: usize, min_edge: f64) {
+    let h = d.h;
+    let mut q = node_quality(m, adj, v, min_edge);
+    let mut step = 0.3 * h;
+    let dirs: [V3; 6] = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let mut tries = 0;
+    while step > 0.01 * h && tries < 60 {
+        tries += 1;
+        let base = m.pos[v];
+        let mut best: Option<(f64, V3)> = None;
+        for dir in dirs {
+            let mut p = add(base, scale(dir, step));
+            if m.surface[v] {
+                let s = d.project(p);
+                // Off the surface by at most a quarter grid size.
+                if dist(s, p) > 0.25 * h {
+                    p = s;
+                }
+            }
+            m.pos[v] = p;
+            let qn = node_quality(m, adj, v, min_edge);
+            if qn > q && best.is_none_or(|(bq, _)| qn > bq) {
+                best = Some((qn, p));
+            }
+        }
+        m.pos[v] = base;
+        match best {
+            Some((qn, p)) => {
+                m.pos[v] = p;
+                q = qn;
+            }
+            None => step *= 0.5,
+        }
+    }
+    let _ = sub(m.pos[v], m.pos[v]);
+}
+
+pub const FLESH_PART: u64 = 1;
+pub const SKIN_PART: u64 = 2;
+pub const FIRST_BONE_PART: u64 = 11;
+
+fn material(id: u64, title: &str, rho: f64, e: f64, nu: f64) -> Material {
+    Material {
+        id,
+        keyword: "*MAT_ELASTIC".into(),
+        title: Some(title.into()),
+        density: Some(rho),
+        youngs_modulus: Some(e),
+        poisson_ratio: Some(nu),
+        text: format!(
+            "*MAT_ELASTIC_TITLE\n{title}\n$#     mid        ro         e        pr\n{id:>10}{:>10}{:>10}{:>10}",
+            format!("{rho:.3E}"),
+            format!("{e}"),
+            format!("{nu}")
+        ),
+    }
+}
+
+/// The FE model: node ids 1.., hexes then quads; parts flesh (1), skin (2) and one per bone (11..).
+pub fn to_model(m: &HexMesh, placed: &Placed) -> FeModel {
+    let nodes: Vec<Node> = m
+        .pos
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| Node {
+            id: i as u64 + 1,
+            pos: p,
+        })
+        .collect();
+    let mut elements = Vec::with_capacity(m.hexes.len() + m.quads.len());
+    for (i, (hex, &cell)) in m.hexes.iter().zip(&m.hex_cell).enumerate() {
+        let part = if cell == u32::MAX {
+            FLESH_PART
+        } else {
+            match placed.cell_bone.get(cell as usize) {
+                Some(&b) if b != FLESH => FIRST_BONE_PART + u64::from(b),
+                _ => FLESH_PART,
+            }
+        };
+        let mut nodes = [0u64; 8];
+        for (s, &v) in nodes.iter_mut().zip(hex) {
+            *s = u64::from(v) + 1;
+        }
+        elements.push(Element {
+            id: i as u64 + 1,
+            part,
+            kind: ElementKind::Hex8,
+            nodes,
+        });
+    }
+    let base = elements.len() as u64;
+    for (i, q) in m.quads.iter().enumerate() {
+        let mut nodes = [0u64; 8];
+        for (s, &v) in nodes.iter_mut().zip(q) {
+            *s = u64::from(v) + 1;
+        }
+        elements.push(Element {
+            id: base + i as u64 + 1,
+            part: SKIN_PART,
+            kind: ElementKind::Quad4,
+            nodes,
+        });
+    }
+    let part = |id: u64, title: &str, kind: PartKind, section: u64, material: u64| Part {
+        id,
+        title: title.into(),
+        kind,
+        section,
+        material,
+        ..Part::default()
+    };
+    let mut parts = vec![
+        part(FLESH_PART, "flesh", PartKind::Flesh, 1, 1),
+        part(SKIN_PART, "skin", PartKind::Skin, 2, 2),
+    ];
+    for (b, bone) in placed.bones.iter().enumerate() {
+        parts.push(part(
+            FIRST_BONE_PART + b as u64,
+            &bone.title,
+            PartKind::Bone,
+            1,
+            3,
+        ));
+    }
+    let sections = vec![
+        Section {
+            id: 1,
+            kind: SectionKind::Solid,
+            title: Some("hex8 constant stress".into()),
+            elform: Some(1),
+            thickness: None,
+            text: "*SECTION_SOLID_TITLE\nhex8 constant stress\n$#   secid    elform       aet\n         1         1         0".into(),
+        },
+        Section {
+            id: 2,
+            kind: SectionKind::Shell,
+            title: Some("skin shell 1.5 mm".into()),
+            elform: Some(2),
+            thickness: Some(1.5),
+            text: "*SECTION_SHELL_TITLE\nskin shell 1.5 mm\n$#   secid    elform      shrf       nip     propt\n         2         2       1.0         2       1.0\n$#      t1        t2        t3        t4\n       1.5       1.5       1.5       1.5".into(),
+        },
+    ];
+    let materials = vec![
+        material(1, "flesh", 1.0e-6, 1.0e-4, 0.45),
+        material(2, "skin", 1.1e-6, 5.0e-3, 0.45),
+        material(3, "bone", 1.8e-6, 10.0, 0.3),
+    ];
+    FeModel {
+        title: Some("repose reference body (from Anny, NAVER Corp., and MakeHuman)".into()),
+        nodes,
+        elements,
+        parts,
+        sections,
+        materials,
+        ..FeModel::default()
+    }
+}

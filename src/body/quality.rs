@@ -1,0 +1,298 @@
+//! Element quality of the body: Verdict's hex scaled Jacobian, edges, aspect ratio, explicit time
+//! step and the distance between the mesh's outer surface and the skin.
+
+use serde::Serialize;
+
+use super::geom::{cross, dist, dot, norm, sub, V3};
+use super::grid::Domain;
+use super::surface::Surface;
+use crate::model::{ElementKind, FeModel};
+
+/// Verdict's corner edge triples of a hex (node order as in LS-DYNA and Exodus).
+const CORNERS: [[usize; 4]; 8] = [
+    [0, 1, 3, 4],
+    [1, 2, 0, 5],
+    [2, 3, 1, 6],
+    [3, 0, 2, 7],
+    [4, 7, 5, 0],
+    [5, 4, 6, 1],
+    [6, 5, 7, 2],
+    [7, 6, 4, 3],
+];
+
+pub const HEX_EDGES: [[usize; 2]; 12] = [
+    [0, 1],
+    [1, 2],
+    [2, 3],
+    [3, 0],
+    [4, 5],
+    [5, 6],
+    [6, 7],
+    [7, 4],
+    [0, 4],
+    [1, 5],
+    [2, 6],
+    [3, 7],
+];
+
+fn det3(a: V3, b: V3, c: V3) -> f64 {
+    dot(a, cross(b, c))
+}
+
+/// Verdict's hex scaled Jacobian: the least normalised Jacobian over the eight corners and the
+/// centre (1 for a cube, <= 0 for an inverted corner).
+pub fn hex_scaled_jacobian(p: &[V3; 8]) -> f64 {
+    let mut min = f64::INFINITY;
+    for c in CORNERS {
+        let o = p[c[0]];
+        let a = sub(p[c[1]], o);
+        let b = sub(p[c[2]], o);
+        let e = sub(p[c[3]], o);
+        let l = norm(a) * norm(b) * norm(e);
+        let j = if l > 0.0 { det3(a, b, e) / l } else { -1.0 };
+        min = min.min(j);
+    }
+    let s = |i: [usize; 4]| {
+        let mut v = [0.0; 3];
+        for k in i {
+            for (a, x) in v.iter_mut().zip(p[k]) {
+                *a += x;
+            }
+        }
+        v
+    };
+    let xi = sub(s([1, 2, 6, 5]), s([0, 3, 7, 4]));
+    let et = sub(s([2, 3, 7, 6]), s([0, 1, 5, 4]));
+    let ze = sub(s([4, 5, 6, 7]), s([0, 1, 2, 3]));
+    let l = norm(xi) * norm(et) * norm(ze);
+    let j = if l > 0.0 { det3(xi, et, ze) / l } else { -1.0 };
+    min.min(j)
+}
+
+pub fn hex_min_edge(p: &[V3; 8]) -> f64 {
+    HEX_EDGES
+        .iter()
+        .map(|e| dist(p[e[0]], p[e[1]]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn hex_edge_ratio(p: &[V3; 8]) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for e in HEX_EDGES {
+        let l = dist(p[e[0]], p[e[1]]);
+        lo = lo.min(l);
+        hi = hi.max(l);
+    }
+    if lo > 0.0 {
+        hi / lo
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Volume (8 tetrahedra about the centroid) over the largest face area: LS-DYNA's solid length.
+fn hex_char_length(p: &[V3; 8]) -> f64 {
+    const FACES: [[usize; 4]; 6] = [
+        [0, 3, 2, 1],
+        [4, 5, 6, 7],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 4, 7, 3],
+        [1, 2, 6, 5],
+    ];
+    let mut c = [0.0; 3];
+    for q in p {
+        for a in 0..3 {
+            c[a] += q[a] / 8.0;
+        }
+    }
+    let mut vol = 0.0;
+    let mut amax = 0.0f64;
+    for f in FACES {
+        let [a, b, cc, d] = f.map(|i| p[i]);
+        let area = 0.5 * norm(cross(sub(cc, a), sub(d, b)));
+        amax = amax.max(area);
+        vol += det3(sub(a, c), sub(b, c), sub(cc, c)) / 6.0;
+        vol += det3(sub(a, c), sub(cc, c), sub(d, c)) / 6.0;
+    }
+    if amax > 0.0 {
+        vol / amax
+    } else {
+        0.0
+    }
+}
+
+/// Measured quality of a built body.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct BodyReport {
+    pub grid_mm: f64,
+    pub nodes: usize,
+    pub hex8: usize,
+    pub quad4: usize,
+    pub penta6: usize,
+    pub tet4: usize,
+    pub inverted: usize,
+    pub min_scaled_jacobian: f64,
+    pub p05_scaled_jacobian: f64,
+    pub median_scaled_jacobian: f64,
+    /// Solids below 0.2 and below 0.3.
+    pub below_0_2: usize,
+    pub below_0_3: usize,
+    pub min_edge_mm: f64,
+    pub max_edge_ratio: f64,
+    /// Smallest explicit time step (LS-DYNA solid length over the part's wave speed), ms.
+    pub min_time_step_ms: f64,
+    /// Largest distance from a skin vertex outside the mittens to the mesh's outer surface, mm.
+    pub skin_to_mesh_mm: f64,
+    /// Largest distance from an outer mesh node outside the mittens to the skin, mm.
+    pub mesh_to_skin_mm: f64,
+    /// Where the worst solid lies (its centroid).
+    pub worst_at: [f64; 3],
+}
+
+/// Wave speed of a linear elastic material (mm/ms) from E (GPa), nu and rho (kg/mm^3).
+fn wave_speed(e: f64, nu: f64, rho: f64) -> f64 {
+    (e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu) * rho)).sqrt()
+}
+
+pub fn report(model: &FeModel, d: &Domain, h: f64) -> BodyReport {
+    let index: std::collections::HashMap<u64, usize> = model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.id, i))
+        .collect();
+    let pos = |id: u64| index.get(&id).map(|&i| model.nodes[i].pos);
+    let mut sj = Vec::new();
+    let mut r = BodyReport {
+        grid_mm: h,
+        nodes: model.nodes.len(),
+        hex8: model.count(ElementKind::Hex8),
+        quad4: model.count(ElementKind::Quad4),
+        penta6: model.count(ElementKind::Penta6),
+        tet4: model.count(ElementKind::Tet4),
+        min_edge_mm: f64::INFINITY,
+        min_time_step_ms: f64::INFINITY,
+        min_scaled_jacobian: f64::INFINITY,
+        ..BodyReport::default()
+    };
+    let speed: std::collections::HashMap<u64, f64> = model
+        .parts
+        .iter()
+        .filter_map(|p| {
+            let m = model.material(p.material)?;
+            Some((
+                p.id,
+                wave_speed(m.youngs_modulus?, m.poisson_ratio?, m.density?),
+            ))
+        })
+        .collect();
+    let mut skin_tris = Vec::new();
+    for e in &model.elements {
+        match e.kind {
+            ElementKind::Hex8 => {
+                let mut p = [[0.0; 3]; 8];
+                for (q, id) in p.iter_mut().zip(e.node_ids()) {
+                    *q = pos(*id).unwrap_or([0.0; 3]);
+                }
+                let q = hex_scaled_jacobian(&p);
+                if q <= 0.0 {
+                    r.inverted += 1;
+                }
+                if q < r.min_scaled_jacobian {
+                    r.min_scaled_jacobian = q;
+                    let mut c = [0.0; 3];
+                    for x in &p {
+                        for a in 0..3 {
+                            c[a] += x[a] / 8.0;
+                        }
+                    }
+                    r.worst_at = c;
+                }
+                sj.push(q);
+                r.min_edge_mm = r.min_edge_mm.min(hex_min_edge(&p));
+                r.max_edge_ratio = r.max_edge_ratio.max(hex_edge_ratio(&p));
+                if let Some(c) = speed.get(&e.part) {
+                    r.min_time_step_ms = r.min_time_step_ms.min(hex_char_length(&p) / c);
+                }
+            }
+            ElementKind::Quad4 => {
+                let n = e.node_ids();
+                skin_tris.push([n[0], n[1], n[2]]);
+                skin_tris.push([n[0], n[2], n[3]]);
+            }
+            _ => {}
+        }
+    }
+    sj.sort_by(f64::total_cmp);
+    r.below_0_2 = sj.iter().filter(|&&q| q < 0.2).count();
+    r.below_0_3 = sj.iter().filter(|&&q| q < 0.3).count();
+    r.p05_scaled_jacobian = sj.get(sj.len() / 20).copied().unwrap_or(0.0);
+    r.median_scaled_jacobian = sj.get(sj.len() / 2).copied().unwrap_or(0.0);
+    // Skin distance, both ways, outside the mittens.
+    let in_mitten = |p: V3| d.mittens.iter().any(|c| c.sd(p) > -h);
+    let verts: Vec<V3> = model.nodes.iter().map(|n| n.pos).collect();
+    let tris: Vec<[u32; 3]> = skin_tris
+        .iter()
+        .filter_map(|t| {
+            Some([
+                *index.get(&t[0])? as u32,
+                *index.get(&t[1])? as u32,
+                *index.get(&t[2])? as u32,
+            ])
+        })
+        .collect();
+    let mut outer_nodes: Vec<u32> = tris.iter().flatten().copied().collect();
+    outer_nodes.sort_unstable();
+    outer_nodes.dedup();
+    for &n in &outer_nodes {
+        let p = verts[n as usize];
+        if !in_mitten(p) {
+            r.mesh_to_skin_mm = r.mesh_to_skin_mm.max(d.skin.closest(p).1);
+        }
+    }
+    let mesh_surface = Surface::new(verts, tris, (2.0 * h).max(10.0));
+    for &v in &d.skin.vertices {
+        if !in_mitten(v) {
+            r.skin_to_mesh_mm = r.skin_to_mesh_mm.max(mesh_surface.closest(v).1);
+        }
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube() -> [V3; 8] {
+        [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0],
+            [0.0, 1.0, 1.0],
+        ]
+    }
+
+    #[test]
+    fn cube_is_perfect_and_inverted_is_negative() {
+        assert!((hex_scaled_jacobian(&cube()) - 1.0).abs() < 1e-12);
+        let mut p = cube();
+        p.swap(4, 0);
+        assert!(hex_scaled_jacobian(&p) < 0.0);
+        assert!((hex_char_length(&cube()) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sheared_cube() {
+        let mut p = cube();
+        for q in p.iter_mut().skip(4) {
+            q[0] += 1.0;
+        }
+        let s = hex_scaled_jacobian(&p);
+        assert!((s - 1.0 / 2f64.sqrt()).abs() < 1e-9, "{s}");
+    }
+}
