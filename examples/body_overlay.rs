@@ -36,18 +36,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "<text x='{}' y='20' font-size='16'>{title}</text>",
             cx - 150.0
         );
-        for p in &mesh_pts {
-            let _ = write!(
-                svg,
-                "<circle cx='{:.1}' cy='{:.1}' r='0.6' fill='#8c8'/>",
-                cx + sign * p[axis] * s,
-                hgt - 20.0 - p[2] * s
-            );
-        }
         for p in &src.skin.vertices {
             let _ = write!(
                 svg,
                 "<circle cx='{:.1}' cy='{:.1}' r='0.5' fill='#999'/>",
+                cx + sign * p[axis] * s,
+                hgt - 20.0 - p[2] * s
+            );
+        }
+        for p in &mesh_pts {
+            let _ = write!(
+                svg,
+                "<circle cx='{:.1}' cy='{:.1}' r='0.6' fill='#2a2'/>",
                 cx + sign * p[axis] * s,
                 hgt - 20.0 - p[2] * s
             );

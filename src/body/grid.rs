@@ -38,11 +38,39 @@ impl Capsule {
     }
 }
 
+/// An axis-aligned ellipsoid: centre and semi-axes (mm).
+#[derive(Clone, Copy, Debug)]
+pub struct Ellipsoid {
+    pub c: V3,
+    pub a: V3,
+}
+
+impl Ellipsoid {
+    fn k(&self, p: V3) -> f64 {
+        let q = sub(p, self.c);
+        super::geom::norm([q[0] / self.a[0], q[1] / self.a[1], q[2] / self.a[2]])
+    }
+    /// Approximate signed distance, positive inside.
+    pub fn sd(&self, p: V3) -> f64 {
+        (1.0 - self.k(p)) * self.a[0].min(self.a[1]).min(self.a[2])
+    }
+    pub fn surface_point(&self, p: V3) -> V3 {
+        let k = self.k(p);
+        if k > 0.0 {
+            add(self.c, scale(sub(p, self.c), 1.0 / k))
+        } else {
+            add(self.c, [self.a[0], 0.0, 0.0])
+        }
+    }
+}
+
 /// What the mesh fills: the inside of the skin united with the mittens (capsules around the hands
 /// and forearms that keep them at least a few cells thick), and the grid.
 pub struct Domain {
     pub skin: Surface,
     pub mittens: Vec<Capsule>,
+    /// The head's inner fill: the skin's mouth and eye pockets reach deep into the head.
+    pub fills: Vec<Ellipsoid>,
     pub h: f64,
     /// Position of grid node (0, 0, 0).
     pub origin: V3,
@@ -85,6 +113,9 @@ impl Domain {
                 r,
             });
         }
+        // Reserved for inner fills (ellipsoids united with the skin); none at present: filling
+        // the skin's mouth pocket this way left creases that inverted pillow hexes.
+        let fills = Vec::new();
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for p in &source.skin.vertices {
             for a in 0..3 {
@@ -111,6 +142,7 @@ impl Domain {
         Domain {
             skin,
             mittens,
+            fills,
             h,
             origin: [ox, oy, oz],
             n: [nx, ny, nz],
@@ -163,10 +195,11 @@ impl Domain {
         Some(self.cell(out[0], out[1], out[2]))
     }
 
-    fn mitten_sd(&self, p: V3) -> f64 {
+    pub fn mitten_sd(&self, p: V3) -> f64 {
         self.mittens
             .iter()
             .map(|c| c.sd(p))
+            .chain(self.fills.iter().map(|e| e.sd(p)))
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
@@ -180,6 +213,31 @@ impl Domain {
 
     pub fn inside(&self, p: V3) -> bool {
         self.mitten_sd(p) > 0.0 || self.skin.inside(p)
+    }
+
+    /// Where the ray from `p` along the unit vector `n` first leaves the domain, within `tmax`:
+    /// marched in tenths of a grid size, then bisected, then put onto the surface.
+    pub fn ray_exit(&self, p: V3, n: V3, tmax: f64) -> Option<V3> {
+        let step = 0.1 * self.h;
+        let mut t0 = 0.0;
+        let mut t = step;
+        while t <= tmax {
+            if !self.inside(add(p, scale(n, t))) {
+                let (mut lo, mut hi) = (t0, t);
+                for _ in 0..10 {
+                    let mid = 0.5 * (lo + hi);
+                    if self.inside(add(p, scale(n, mid))) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                return Some(self.project(add(p, scale(n, 0.5 * (lo + hi)))));
+            }
+            t0 = t;
+            t += step;
+        }
+        None
     }
 
     /// The closest point of the domain's surface (skin outside the mittens, mitten surface outside
@@ -197,6 +255,21 @@ impl Domain {
                 .filter(|o| !std::ptr::eq(*o, c))
                 .all(|o| o.sd(q) <= 1e-9);
             if others && !self.skin.inside(q) && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, q));
+            }
+        }
+        for (i, e) in self.fills.iter().enumerate() {
+            let q = e.surface_point(p);
+            let d = super::geom::dist(p, q);
+            if self.mittens.iter().all(|o| o.sd(q) <= 1e-9)
+                && self
+                    .fills
+                    .iter()
+                    .enumerate()
+                    .all(|(k, o)| k == i || o.sd(q) <= 1e-9)
+                && !self.skin.inside(q)
+                && best.is_none_or(|(bd, _)| d < bd)
+            {
                 best = Some((d, q));
             }
         }
@@ -238,6 +311,8 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
                     [c.a[0], c.a[1], 0.0],
                     [c.b[0], c.b[1], 0.0],
                 ) <= c.r + d.h
+            }) || d.fills.iter().any(|e| {
+                (p0[0] - e.c[0]).abs() <= e.a[0] + d.h && (p0[1] - e.c[1]).abs() <= e.a[1] + d.h
             });
             if zs.is_empty() && !mitten_possible {
                 continue;
@@ -280,6 +355,8 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
             }
         }
     }
+
+    fill_cavities(d, &mut occ);
     let dbg = std::env::var_os("REPOSE_BODY_DEBUG").is_some();
     if dbg {
         eprintln!(
@@ -289,14 +366,26 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
         );
     }
     largest_component(d, &mut occ);
+    let low = |occ: &[bool]| {
+        (0..occ.len())
+            .filter(|&c| occ[c] && d.cell_centre(c)[2] < 84.0)
+            .count()
+    };
     if dbg {
-        eprintln!("largest {}", occ.iter().filter(|&&x| x).count());
+        let lowdeep = (0..deep.len())
+            .filter(|&q| deep[q] && (q / ((nx + 1) * (ny + 1))) < 6)
+            .count();
+        eprintln!(
+            "largest {} low {} lowdeep {lowdeep}",
+            occ.iter().filter(|&&x| x).count(),
+            low(&occ)
+        );
     }
     for _round in 0..30 {
         let removed = remove_thin(d, &mut occ);
         let filled = fill_non_manifold(d, &mut occ);
         if dbg {
-            eprintln!("removed {removed} filled {filled}");
+            eprintln!("removed {removed} filled {filled} low {}", low(&occ));
         }
         if removed == 0 && filled == 0 {
             break;
@@ -307,6 +396,34 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
         return Err(BodyError::EmptyCore);
     }
     Ok(Core { occupied: occ })
+}
+
+/// Fill every empty region that the outside of the grid cannot reach (face connectivity).
+fn fill_cavities(d: &Domain, occ: &mut [bool]) {
+    let mut outside = vec![false; occ.len()];
+    let mut stack = Vec::new();
+    let [nx, ny, nz] = d.n;
+    for c in 0..occ.len() {
+        let [i, j, k] = d.cell_ijk(c);
+        let border = i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
+        if border && !occ[c] {
+            outside[c] = true;
+            stack.push(c);
+        }
+    }
+    while let Some(c) = stack.pop() {
+        for dir in FACE_DIRS {
+            if let Some(nb) = d.neighbour(c, dir) {
+                if !occ[nb] && !outside[nb] {
+                    outside[nb] = true;
+                    stack.push(nb);
+                }
+            }
+        }
+    }
+    for (o, out) in occ.iter_mut().zip(outside) {
+        *o = *o || !out;
+    }
 }
 
 fn largest_component(d: &Domain, occ: &mut [bool]) {

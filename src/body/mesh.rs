@@ -113,10 +113,31 @@ pub fn assemble(core: &Core, d: &Domain, placed: &Placed) -> HexMesh {
             m.quads.push(outer);
         }
     }
-    for n in 0..m.pos.len() {
-        if m.surface[n] {
-            m.pos[n] = d.project(m.pos[n]);
+    // Each outer node goes out from its core node along the core surface's normal there (the sum
+    // of its boundary faces' outward normals) to where that ray leaves the domain.
+    let mut normal: HashMap<u32, V3> = HashMap::new();
+    for (q, hex_i) in m.quads.iter().zip(core_hexes..) {
+        let inner = &m.hexes[hex_i];
+        let a = m.pos[inner[0] as usize];
+        let b = m.pos[inner[1] as usize];
+        let c = m.pos[inner[2] as usize];
+        let nrm = super::geom::normalize(super::geom::cross(sub(b, a), sub(c, a)));
+        for &o in q {
+            let e = normal.entry(o).or_insert([0.0; 3]);
+            *e = add(*e, nrm);
         }
+    }
+    let mut outer: Vec<(u32, u32)> = pillow.iter().map(|(&c, &o)| (c, o)).collect();
+    outer.sort_unstable();
+    for (c, o) in outer {
+        let p = m.pos[c as usize];
+        let nrm = super::geom::normalize(normal.get(&o).copied().unwrap_or([0.0; 3]));
+        let hit = if nrm == [0.0; 3] {
+            None
+        } else {
+            d.ray_exit(p, nrm, 2.5 * d.h)
+        };
+        m.pos[o as usize] = hit.unwrap_or_else(|| d.project(p));
     }
     m
 }
@@ -161,39 +182,80 @@ fn hex_points(m: &HexMesh, h: u32) -> [V3; 8] {
     m.hexes[h as usize].map(|v| m.pos[v as usize])
 }
 
-/// The worst scaled Jacobian of the hexes at node `v`, or minus infinity when an incident edge is
-/// shorter than `min_edge` (the barrier).
-fn node_quality(m: &HexMesh, adj: &Adjacency, v: usize, min_edge: f64) -> f64 {
+/// The quality of the hexes at node `v`: their worst scaled Jacobian, where an incident edge
+/// shorter than `min_edge` counts as `l / min_edge - 1` (the barrier), and a penalty
+/// sum of (0.5 - q)^2 over those below 0.5.
+fn node_quality(m: &HexMesh, adj: &Adjacency, v: usize, min_edge: f64) -> (f64, f64) {
     let mut q = f64::INFINITY;
+    let mut pen = 0.0;
     for &h in &adj.node_hexes[v] {
         let p = hex_points(m, h);
-        q = q.min(hex_scaled_jacobian(&p));
+        let mut qh = hex_scaled_jacobian(&p);
         let hex = &m.hexes[h as usize];
         for e in HEX_EDGES {
             if hex[e[0]] as usize == v || hex[e[1]] as usize == v {
-                if dist(p[e[0]], p[e[1]]) < min_edge {
-                    return f64::NEG_INFINITY;
+                let l = dist(p[e[0]], p[e[1]]);
+                if l < min_edge {
+                    qh = qh.min(l / min_edge - 1.0);
                 }
             }
         }
+        if qh < 0.5 {
+            pen += (0.5 - qh) * (0.5 - qh);
+        }
+        q = q.min(qh);
     }
-    q
+    (q, pen)
 }
 
-/// Try moving node `v` to `p`; keep it when the node quality does not drop. Returns the quality.
-fn try_move(m: &mut HexMesh, adj: &Adjacency, v: usize, p: V3, q_old: f64, min_edge: f64) -> f64 {
+fn better(new: (f64, f64), old: (f64, f64)) -> bool {
+    new.0 >= old.0 && (new.1 < old.1 || (new.1 == old.1 && new.0 > old.0))
+}
+
+/// Try moving node `v` to `p`; keep it when the node quality does not drop.
+fn try_move(m: &mut HexMesh, adj: &Adjacency, v: usize, p: V3, old_q: (f64, f64), min_edge: f64) {
     let old = m.pos[v];
     m.pos[v] = p;
     let q = node_quality(m, adj, v, min_edge);
-    if q > q_old {
-        q
-    } else {
+    if !better(q, old_q) {
         m.pos[v] = old;
-        q_old
+    }
+}
+
+fn stats(m: &HexMesh, label: &str) {
+    if std::env::var_os("REPOSE_BODY_DEBUG").is_none() {
+        return;
+    }
+    let mut inv = 0;
+    let mut low = 0;
+    let mut min = f64::INFINITY;
+    let mut pillow_bad = 0;
+    for (h, hex) in m.hexes.iter().enumerate() {
+        let q = hex_scaled_jacobian(&hex.map(|v| m.pos[v as usize]));
+        if q <= 0.0 {
+            inv += 1;
+            if m.hex_cell[h] == u32::MAX {
+                pillow_bad += 1;
+            }
+        }
+        if q < 0.2 {
+            low += 1;
+        }
+        min = min.min(q);
+    }
+    eprintln!("{label}: inverted {inv} (pillow {pillow_bad}) below 0.2 {low} min {min:.3}");
+    if label == "final" {
+        for hex in &m.hexes {
+            let p = hex.map(|v| m.pos[v as usize]);
+            if hex_scaled_jacobian(&p) < 0.2 {
+                eprintln!("  bad at {:.0?}", p[0]);
+            }
+        }
     }
 }
 
 pub fn improve(m: &mut HexMesh, d: &Domain) {
+    stats(m, "projected");
     let adj = adjacency(m);
     let h = d.h;
     let min_edge = 0.15 * h;
@@ -241,8 +303,9 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
             try_move(m, &adj, v, c, q, min_edge);
         }
     }
+    stats(m, "smoothed");
     // Local optimisation of the nodes of poor hexes: pattern search.
-    for _round in 0..8 {
+    for round in 0..16 {
         let mut bad: Vec<(f64, usize)> = Vec::new();
         let mut mark = vec![false; n];
         for (hi, hex) in m.hexes.iter().enumerate() {
@@ -262,16 +325,28 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
         }
         bad.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(_, v) in &bad {
-            optimise_node(m, &adj, d, v, min_edge);
+            // Later rounds let outer nodes leave the surface further (up to 0.4 h) to untangle.
+            let slack = if round < 8 { 0.2 } else { 0.4 };
+            optimise_node(m, &adj, d, v, min_edge, slack);
         }
+        stats(m, "optimised");
     }
+    stats(m, "final");
 }
 
-fn optimise_node(m: &mut HexMesh, adj: &Adjacency, d: &Domain, v: usize, min_edge: f64) {
+fn optimise_node(
+    m: &mut HexMesh,
+    adj: &Adjacency,
+    d: &Domain,
+    v: usize,
+    min_edge: f64,
+    slack: f64,
+) {
     let h = d.h;
     let mut q = node_quality(m, adj, v, min_edge);
     let mut step = 0.3 * h;
-    let dirs: [V3; 6] = [
+    let s3 = 1.0 / 3f64.sqrt();
+    let mut dirs: Vec<V3> = vec![
         [1.0, 0.0, 0.0],
         [-1.0, 0.0, 0.0],
         [0.0, 1.0, 0.0],
@@ -279,23 +354,29 @@ fn optimise_node(m: &mut HexMesh, adj: &Adjacency, d: &Domain, v: usize, min_edg
         [0.0, 0.0, 1.0],
         [0.0, 0.0, -1.0],
     ];
+    for c in 0..8 {
+        dirs.push([
+            if c & 1 == 0 { s3 } else { -s3 },
+            if c & 2 == 0 { s3 } else { -s3 },
+            if c & 4 == 0 { s3 } else { -s3 },
+        ]);
+    }
     let mut tries = 0;
-    while step > 0.01 * h && tries < 60 {
+    while step > 0.01 * h && tries < 80 {
         tries += 1;
         let base = m.pos[v];
-        let mut best: Option<(f64, V3)> = None;
-        for dir in dirs {
+        let mut best: Option<((f64, f64), V3)> = None;
+        for &dir in &dirs {
             let mut p = add(base, scale(dir, step));
             if m.surface[v] {
                 let s = d.project(p);
-                // Off the surface by at most a quarter grid size.
-                if dist(s, p) > 0.25 * h {
+                if dist(s, p) > slack * h {
                     p = s;
                 }
             }
             m.pos[v] = p;
             let qn = node_quality(m, adj, v, min_edge);
-            if qn > q && best.is_none_or(|(bq, _)| qn > bq) {
+            if better(qn, q) && best.is_none_or(|(bq, _)| better(qn, bq)) {
                 best = Some((qn, p));
             }
         }
@@ -308,7 +389,6 @@ fn optimise_node(m: &mut HexMesh, adj: &Adjacency, d: &Domain, v: usize, min_edg
             None => step *= 0.5,
         }
     }
-    let _ = sub(m.pos[v], m.pos[v]);
 }
 
 pub const FLESH_PART: u64 = 1;

@@ -103,6 +103,27 @@ pub fn build_from(source: &Source, h: f64) -> Result<Body, BodyError> {
             domain.n, domain.origin
         );
         let a = joints.left.ankle;
+        for q in [
+            [120.0, 0.0, 1500.0],
+            [120.0, 20.0, 1520.0],
+            [100.0, 30.0, 1480.0],
+            [130.0, 10.0, 1560.0],
+        ] {
+            eprintln!(
+                "face {q:?} inside {} sd {:.1} fill {:.1}",
+                domain.skin.inside(q),
+                domain.sd(q),
+                domain.mitten_sd(q)
+            );
+        }
+        let face = (0..core.occupied.len())
+            .filter(|&c| {
+                let p = domain.cell_centre(c);
+                core.occupied[c] && p[0] > 90.0 && p[2] > 1450.0 && p[2] < 1600.0
+            })
+            .count();
+        eprintln!("face cells {face}");
+        eprintln!("toe {:?} mittens {:?}", joints.left.toe_tip, domain.mittens);
         eprintln!(
             "inside {} sd {} zc {:?}",
             domain.skin.inside(a),

@@ -148,6 +148,8 @@ pub struct BodyReport {
     pub mesh_to_skin_mm: f64,
     /// Where the worst solid lies (its centroid).
     pub worst_at: [f64; 3],
+    /// The skin vertex farthest from the mesh (outside the mittens).
+    pub skin_worst_at: [f64; 3],
 }
 
 /// Wave speed of a linear elastic material (mm/ms) from E (GPa), nu and rho (kg/mm^3).
@@ -254,7 +256,11 @@ pub fn report(model: &FeModel, d: &Domain, h: f64) -> BodyReport {
     let mesh_surface = Surface::new(verts, tris, (2.0 * h).max(10.0));
     for &v in &d.skin.vertices {
         if !in_mitten(v) {
-            r.skin_to_mesh_mm = r.skin_to_mesh_mm.max(mesh_surface.closest(v).1);
+            let dd = mesh_surface.closest(v).1;
+            if dd > r.skin_to_mesh_mm {
+                r.skin_to_mesh_mm = dd;
+                r.skin_worst_at = v;
+            }
         }
     }
     r
