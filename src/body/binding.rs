@@ -136,41 +136,43 @@ impl Ctx<'_> {
         v
     }
 
-    /// The node of bone `b` nearest `t` (ties: by position).
+    /// The node of bone `b` nearest `t`; when several are as near (a midplane target between
+    /// mirror-image nodes), the centroid of them all.
     fn node_near(&self, b: usize, t: V3) -> Option<LandmarkDef> {
-        let key = |v: u32| {
-            let p = self.m.pos[v as usize];
-            (dist(p, t), p[0], p[1].abs(), p[2])
-        };
-        self.nodes(b)
-            .into_iter()
-            .min_by(|&x, &y| {
-                key(x)
-                    .partial_cmp(&key(y))
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            })
-            .map(|v| LandmarkDef::Node(u64::from(v) + 1))
+        let nodes = self.nodes(b);
+        let best = nodes
+            .iter()
+            .map(|&v| dist(self.m.pos[v as usize], t))
+            .fold(f64::INFINITY, f64::min);
+        let ties: Vec<u64> = nodes
+            .iter()
+            .filter(|&&v| dist(self.m.pos[v as usize], t) <= best + 1e-9)
+            .map(|&v| u64::from(v) + 1)
+            .collect();
+        match ties.as_slice() {
+            [] => None,
+            [one] => Some(LandmarkDef::Node(*one)),
+            _ => Some(LandmarkDef::Centroid(ties)),
+        }
     }
 
-    /// The centroid of the nodes of the bone's hex nearest `t`.
+    /// The centroid of the nodes of the bone's hex nearest `t` (of all the nearest hexes when
+    /// several are as near, so that a midplane target gets a midplane landmark).
     fn cell_near(&self, b: usize, t: V3) -> Option<LandmarkDef> {
-        let key = |h: usize| {
-            let c = centroid(&self.m.hexes[h].map(|v| self.m.pos[v as usize])).unwrap_or(t);
-            (dist(c, t), c[1].abs(), c[0], c[2])
-        };
-        self.bone_hexes[b]
+        let centre =
+            |h: usize| centroid(&self.m.hexes[h].map(|v| self.m.pos[v as usize])).unwrap_or(t);
+        let best = self.bone_hexes[b]
             .iter()
-            .copied()
-            .min_by(|&x, &y| {
-                key(x)
-                    .partial_cmp(&key(y))
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            })
-            .map(|h| {
-                let mut ids: Vec<u64> = self.m.hexes[h].iter().map(|&v| u64::from(v) + 1).collect();
-                ids.sort_unstable();
-                LandmarkDef::Centroid(ids)
-            })
+            .map(|&h| dist(centre(h), t))
+            .fold(f64::INFINITY, f64::min);
+        let mut ids: Vec<u64> = self.bone_hexes[b]
+            .iter()
+            .filter(|&&h| dist(centre(h), t) <= best + 1e-9)
+            .flat_map(|&h| self.m.hexes[h].iter().map(|&v| u64::from(v) + 1))
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        (!ids.is_empty()).then_some(LandmarkDef::Centroid(ids))
     }
 
     /// The centroid of the bone's highest nodes.

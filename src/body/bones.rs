@@ -126,16 +126,34 @@ impl Joints {
                 elbow_axis: axis,
             })
         };
+        // The rig's spine runs along this skin's back surface: put each spine joint at a fixed
+        // fraction of the body's depth from the back at its height (vertebral bodies lie about a
+        // third of the way in; the neck's a little deeper).
+        let spine_at = |p: V3, frac: f64| -> V3 {
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for v in skin
+                .iter()
+                .filter(|v| (v[2] - p[2]).abs() < 15.0 && v[1].abs() < 50.0)
+            {
+                lo = lo.min(v[0]);
+                hi = hi.max(v[0]);
+            }
+            if lo < hi {
+                [lo + frac * (hi - lo), 0.0, p[2]]
+            } else {
+                p
+            }
+        };
         Ok(Joints {
             left: side(Side::L)?,
             right: side(Side::R)?,
             spine: [
-                head("spine05")?,
-                head("spine04")?,
-                head("spine03")?,
-                head("spine02")?,
-                head("spine01")?,
-                head("neck01")?,
+                spine_at(head("spine05")?, 0.35),
+                spine_at(head("spine04")?, 0.3),
+                spine_at(head("spine03")?, 0.3),
+                spine_at(head("spine02")?, 0.3),
+                spine_at(head("spine01")?, 0.3),
+                spine_at(head("neck01")?, 0.4),
             ],
             head: head("head")?,
             head_top: tail("head")?,
@@ -621,9 +639,14 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
             if !chosen.is_empty() {
                 break;
             }
-            // The nearest admissible cell to the anchor, within 6 grid sizes.
+            // The nearest admissible cell to the anchor, within 6 grid sizes; for a midline bone
+            // a cell on the midplane.
+            let midline = !bone.segment.ends_with("_l") && !bone.segment.ends_with("_r");
             let mut best: Option<(f64, usize)> = None;
             for c in 0..occ.len() {
+                if midline && d.mirror_cell(c) != c {
+                    continue;
+                }
                 let dd = dist(d.cell_centre(c), bone.anchor);
                 if dd < 6.0 * d.h
                     && (if strict {
@@ -645,6 +668,23 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
             return Err(BodyError::NoRoomForBone {
                 bone: bone.title.clone(),
             });
+        }
+        if std::env::var_os("REPOSE_BODY_DEBUG").is_some() {
+            eprintln!("bone {} cells {}", bone.title, chosen.len());
+            if bone.title == "trunk_skeleton" {
+                for c in 0..occ.len() {
+                    let p = d.cell_centre(c);
+                    if (p[0] + 7.0).abs() < 1.0 && p[1].abs() < 1.0 && (p[2] - 1169.0).abs() < 1.0 {
+                        eprintln!(
+                            "cell {p:?} occ {} interior {} contains {} free {}",
+                            occ[c],
+                            interior(c),
+                            bone.shape.contains(p),
+                            free(c, &cell_bone)
+                        );
+                    }
+                }
+            }
         }
         for c in chosen {
             cell_bone[c] = bi as u16;

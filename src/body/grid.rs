@@ -182,6 +182,12 @@ impl Domain {
     }
 
     /// The neighbour of cell `c` by offset, `None` outside the grid.
+    /// The mirror image of cell `c` across the midplane (Y = 0).
+    pub fn mirror_cell(&self, c: usize) -> usize {
+        let [i, j, k] = self.cell_ijk(c);
+        self.cell(i, self.n[1] - 1 - j, k)
+    }
+
     pub fn neighbour(&self, c: usize, d: [isize; 3]) -> Option<usize> {
         let ijk = self.cell_ijk(c);
         let mut out = [0usize; 3];
@@ -383,7 +389,15 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
     }
     for _round in 0..30 {
         let removed = remove_thin(d, &mut occ);
-        let filled = fill_non_manifold(d, &mut occ);
+        let mut filled = fill_non_manifold(d, &mut occ);
+        // Keep the core exactly symmetric (the skin is): fill the mirror image of every cell.
+        for c in 0..occ.len() {
+            let m = d.mirror_cell(c);
+            if occ[c] && !occ[m] {
+                occ[m] = true;
+                filled += 1;
+            }
+        }
         if dbg {
             eprintln!("removed {removed} filled {filled} low {}", low(&occ));
         }

@@ -1,0 +1,498 @@
+//! The reference body at the coarse level: quality floors, bones, landmarks, mirror symmetry, the
+//! closed skin, determinism, and the FE-glTF with its binding.
+//!
+//! Needs the Anny data: the cache of `scripts/fetch-anny.sh` (`$REPOSE_CACHE`, else
+//! `$XDG_CACHE_HOME/repose`, else `~/.cache/repose`). When it is missing the test runs the script
+//! (which downloads from PyPI) and fails if that does not work: it never passes without the data.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+use repose::body::{self, Body, Level};
+use repose::model::{ElementKind, PartKind};
+
+const OBJ: &str = "anny/data/topology/notoes.obj";
+const RIG: &str = "anny/data/mpfb2/rigs/standard/rig.default.json";
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn cache() -> PathBuf {
+    let base = std::env::var_os("REPOSE_CACHE")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|x| PathBuf::from(x).join("repose")))
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/repose")))
+        .expect("no cache folder: set HOME, XDG_CACHE_HOME or REPOSE_CACHE");
+    base.join("anny-0.6.2")
+}
+
+fn source() -> (Vec<u8>, Vec<u8>) {
+    let dir = cache();
+    if !dir.join(OBJ).is_file() || !dir.join(RIG).is_file() {
+        let status = Command::new("bash")
+            .arg(repo().join("scripts/fetch-anny.sh"))
+            .status()
+            .expect("cannot run scripts/fetch-anny.sh");
+        assert!(
+            status.success(),
+            "scripts/fetch-anny.sh failed: the Anny data is needed"
+        );
+    }
+    (
+        std::fs::read(dir.join(OBJ)).expect("skin OBJ"),
+        std::fs::read(dir.join(RIG)).expect("rig JSON"),
+    )
+}
+
+fn coarse() -> &'static Body {
+    static BODY: OnceLock<Body> = OnceLock::new();
+    BODY.get_or_init(|| {
+        let (obj, rig) = source();
+        body::build(&obj, &rig, Level::Coarse).expect("coarse body")
+    })
+}
+
+fn positions(b: &Body) -> HashMap<u64, [f64; 3]> {
+    b.model.nodes.iter().map(|n| (n.id, n.pos)).collect()
+}
+
+fn hex_points(pos: &HashMap<u64, [f64; 3]>, e: &repose::model::Element) -> [[f64; 3]; 8] {
+    let mut p = [[0.0; 3]; 8];
+    for (q, id) in p.iter_mut().zip(e.node_ids()) {
+        *q = pos[id];
+    }
+    p
+}
+
+#[test]
+fn coarse_size_and_element_kinds() {
+    let b = coarse();
+    let n = b.model.nodes.len();
+    assert!((20_000..=40_000).contains(&n), "{n} nodes");
+    assert!(b.model.count(ElementKind::Hex8) > 15_000);
+    assert!(b.model.count(ElementKind::Quad4) > 4_000);
+    assert_eq!(
+        b.model.count(ElementKind::Penta6) + b.model.count(ElementKind::Tet4),
+        0
+    );
+}
+
+#[test]
+fn no_inverted_hex_and_scaled_jacobian_floor() {
+    let b = coarse();
+    let pos = positions(b);
+    let mut worst = f64::INFINITY;
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Hex8)
+    {
+        let q = body::hex_scaled_jacobian(&hex_points(&pos, e));
+        worst = worst.min(q);
+        assert!(q > 0.0, "hex {} inverted ({q})", e.id);
+    }
+    assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+    assert_eq!(b.report.inverted, 0);
+}
+
+#[test]
+fn no_edge_shorter_than_a_tenth_of_the_grid() {
+    let b = coarse();
+    let pos = positions(b);
+    let h = Level::Coarse.grid_mm();
+    const EDGES: [[usize; 2]; 12] = [
+        [0, 1],
+        [1, 2],
+        [2, 3],
+        [3, 0],
+        [4, 5],
+        [5, 6],
+        [6, 7],
+        [7, 4],
+        [0, 4],
+        [1, 5],
+        [2, 6],
+        [3, 7],
+    ];
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Hex8)
+    {
+        let p = hex_points(&pos, e);
+        for [a, c] in EDGES {
+            let l = (0..3)
+                .map(|k| (p[a][k] - p[c][k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(l >= 0.1 * h, "hex {} has an edge of {l} mm", e.id);
+        }
+    }
+}
+
+/// Parts of each segment, and the segment of each bone part.
+fn segments(b: &Body) -> (BTreeMap<String, Vec<u64>>, HashMap<u64, String>) {
+    let mut of_part = HashMap::new();
+    let mut seg = BTreeMap::new();
+    for (name, s) in &b.binding.segments {
+        for &p in &s.parts {
+            of_part.insert(p, name.clone());
+        }
+        seg.insert(name.clone(), s.parts.clone());
+    }
+    (seg, of_part)
+}
+
+/// The segment each landmark of docs/binding.md lies on.
+fn landmark_segment(name: &str) -> String {
+    let side = if name.ends_with("_l") {
+        "_l"
+    } else if name.ends_with("_r") {
+        "_r"
+    } else {
+        ""
+    };
+    let base = name.trim_end_matches(side);
+    let seg = match base {
+        "asis" | "pubic_symphysis" => "pelvis",
+        "femoral_head" | "femur_medial_epicondyle" | "femur_lateral_epicondyle" => "femur",
+        "tibia_eminence_medial" | "medial_malleolus" => "tibia",
+        "lateral_malleolus" => "fibula",
+        "patella_centre" => "patella",
+        "navicular" | "calcaneus_posterior" | "toe_tip" => "foot",
+        "humeral_head" | "humerus_medial_epicondyle" | "humerus_lateral_epicondyle" => "humerus",
+        "radial_head" | "radial_styloid" => "radius",
+        "ulnar_head" => "ulna",
+        "capitate" | "lunate" | "middle_finger_tip" => "hand",
+        "acromion" => "scapula",
+        "jugular_notch" | "xiphoid" | "t1_body" | "t8_body" | "l1_body" | "l5_body" => "trunk",
+        "c1_centre" => "c1",
+        "dens_tip" | "c2_body" => "c2",
+        "c3_body" => "c3",
+        "c4_body" => "c4",
+        "c5_body" => "c5",
+        "c6_body" => "c6",
+        "c7_body" => "c7",
+        "occipital_condyle" | "vertex" | "sellion" => "head",
+        other => panic!("landmark {other} is not in docs/binding.md"),
+    };
+    if base == "occipital_condyle" || seg == "pelvis" {
+        return seg.to_owned();
+    }
+    format!("{seg}{side}")
+}
+
+const SIDED: [&str; 24] = [
+    "asis",
+    "femoral_head",
+    "femur_medial_epicondyle",
+    "femur_lateral_epicondyle",
+    "tibia_eminence_medial",
+    "medial_malleolus",
+    "lateral_malleolus",
+    "patella_centre",
+    "navicular",
+    "calcaneus_posterior",
+    "toe_tip",
+    "humeral_head",
+    "humerus_medial_epicondyle",
+    "humerus_lateral_epicondyle",
+    "radial_head",
+    "ulnar_head",
+    "radial_styloid",
+    "capitate",
+    "lunate",
+    "middle_finger_tip",
+    "acromion",
+    "occipital_condyle",
+    "",
+    "",
+];
+const MIDLINE: [&str; 17] = [
+    "pubic_symphysis",
+    "jugular_notch",
+    "xiphoid",
+    "t1_body",
+    "t8_body",
+    "l1_body",
+    "l5_body",
+    "c1_centre",
+    "c2_body",
+    "c3_body",
+    "c4_body",
+    "c5_body",
+    "c6_body",
+    "c7_body",
+    "dens_tip",
+    "vertex",
+    "sellion",
+];
+
+#[test]
+fn binding_has_every_segment_and_landmark_of_docs_binding_md() {
+    let b = coarse();
+    let mut want_segments: Vec<String> = ["trunk", "pelvis", "head"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    want_segments.extend((1..=7).map(|k| format!("c{k}")));
+    for s in [
+        "clavicle", "scapula", "humerus", "ulna", "radius", "hand", "femur", "patella", "tibia",
+        "fibula", "talus", "foot",
+    ] {
+        want_segments.push(format!("{s}_l"));
+        want_segments.push(format!("{s}_r"));
+    }
+    for s in &want_segments {
+        let seg = b
+            .binding
+            .segments
+            .get(s)
+            .unwrap_or_else(|| panic!("segment {s} missing"));
+        assert!(!seg.parts.is_empty());
+    }
+    let mut want: Vec<String> = MIDLINE.iter().map(|s| s.to_string()).collect();
+    for s in SIDED.iter().filter(|s| !s.is_empty()) {
+        want.push(format!("{s}_l"));
+        want.push(format!("{s}_r"));
+    }
+    for name in &want {
+        assert!(
+            b.binding.landmarks.contains_key(name),
+            "landmark {name} missing"
+        );
+    }
+    assert_eq!(b.binding.landmarks.len(), want.len());
+    // Every bone part belongs to a segment.
+    let (_, of_part) = segments(b);
+    for p in b.model.parts.iter().filter(|p| p.kind == PartKind::Bone) {
+        assert!(
+            of_part.contains_key(&p.id),
+            "bone part {} in no segment",
+            p.title
+        );
+    }
+}
+
+#[test]
+fn every_landmark_inside_or_on_its_bone() {
+    let b = coarse();
+    let pos = positions(b);
+    let (seg, _) = segments(b);
+    let lm = b.binding.evaluate(&b.model);
+    for (name, p) in &lm {
+        let s = landmark_segment(name);
+        let parts: HashSet<u64> = seg[&s].iter().copied().collect();
+        let mut ok = false;
+        for e in b.model.elements.iter().filter(|e| parts.contains(&e.part)) {
+            let q = hex_points(&pos, e);
+            // On a node of the bone.
+            if q.iter().any(|n| (0..3).all(|k| (n[k] - p[k]).abs() < 1e-9)) {
+                ok = true;
+                break;
+            }
+            // Inside one of its hexes (bone hexes are grid cubes: their box).
+            let inside = (0..3).all(|k| {
+                let lo = q.iter().map(|n| n[k]).fold(f64::INFINITY, f64::min);
+                let hi = q.iter().map(|n| n[k]).fold(f64::NEG_INFINITY, f64::max);
+                p[k] >= lo - 1e-9 && p[k] <= hi + 1e-9
+            });
+            if inside {
+                ok = true;
+                break;
+            }
+        }
+        assert!(ok, "landmark {name} at {p:?} is not inside or on {s}");
+    }
+}
+
+#[test]
+fn left_and_right_landmarks_mirror_each_other() {
+    let b = coarse();
+    let lm = b.binding.evaluate(&b.model);
+    let mut pairs = 0;
+    for (name, p) in &lm {
+        if let Some(base) = name.strip_suffix("_l") {
+            let q = lm[&format!("{base}_r")];
+            let d = ((p[0] - q[0]).powi(2) + (p[1] + q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+            assert!(
+                d < 1.0,
+                "{base}: left {p:?} and right {q:?} differ by {d} mm after reflection"
+            );
+            assert!(p[1] > 0.0, "{name} is not on the left (+Y)");
+            pairs += 1;
+        }
+    }
+    assert_eq!(pairs, 22);
+    for m in MIDLINE {
+        assert!(lm[m][1].abs() < 1.0, "{m} is off the midplane: {:?}", lm[m]);
+    }
+}
+
+#[test]
+fn bones_are_enclosed_by_flesh_and_joint_spaces_are_flesh() {
+    let b = coarse();
+    let kind: HashMap<u64, PartKind> = b.model.parts.iter().map(|p| (p.id, p.kind)).collect();
+    let (_, of_part) = segments(b);
+    const FACES: [[usize; 4]; 6] = [
+        [0, 3, 2, 1],
+        [4, 5, 6, 7],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 4, 7, 3],
+        [1, 2, 6, 5],
+    ];
+    let mut faces: HashMap<[u64; 4], Vec<u64>> = HashMap::new();
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Hex8)
+    {
+        for f in FACES {
+            let mut key = f.map(|i| e.nodes[i]);
+            key.sort_unstable();
+            faces.entry(key).or_default().push(e.part);
+        }
+    }
+    for (key, parts) in &faces {
+        if parts.iter().any(|p| kind[p] == PartKind::Bone) {
+            assert_eq!(parts.len(), 2, "bone face {key:?} on the outside");
+            let other = if kind[&parts[0]] == PartKind::Bone {
+                parts[1]
+            } else {
+                parts[0]
+            };
+            assert!(
+                other == parts[0] && other == parts[1] || kind[&other] == PartKind::Flesh,
+                "bone face {key:?} touches part {other} of kind {:?}",
+                kind[&other]
+            );
+        }
+    }
+    // No node belongs to bones of two segments.
+    let mut seg_of_node: HashMap<u64, &str> = HashMap::new();
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| kind[&e.part] == PartKind::Bone)
+    {
+        let s = of_part[&e.part].as_str();
+        for n in e.node_ids() {
+            let prev = seg_of_node.entry(*n).or_insert(s);
+            assert_eq!(*prev, s, "node {n} is in bones of {prev} and {s}");
+        }
+    }
+}
+
+#[test]
+fn skin_is_closed_and_shares_nodes_with_the_flesh() {
+    let b = coarse();
+    let skin: HashSet<u64> = b
+        .model
+        .parts
+        .iter()
+        .filter(|p| p.kind == PartKind::Skin)
+        .map(|p| p.id)
+        .collect();
+    let mut edges: HashMap<(u64, u64), usize> = HashMap::new();
+    let mut skin_nodes = HashSet::new();
+    for e in b.model.elements.iter().filter(|e| skin.contains(&e.part)) {
+        assert_eq!(e.kind, ElementKind::Quad4);
+        let n = e.node_ids();
+        for i in 0..4 {
+            let (a, c) = (n[i], n[(i + 1) % 4]);
+            *edges.entry((a.min(c), a.max(c))).or_default() += 1;
+            skin_nodes.insert(a);
+        }
+    }
+    assert!(!edges.is_empty());
+    for (e, count) in &edges {
+        assert_eq!(*count, 2, "skin edge {e:?} is in {count} skin faces");
+    }
+    let solid_nodes: HashSet<u64> = b
+        .model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Hex8)
+        .flat_map(|e| e.node_ids().to_vec())
+        .collect();
+    assert!(skin_nodes.is_subset(&solid_nodes));
+}
+
+#[test]
+fn head_hands_and_feet_exist() {
+    let b = coarse();
+    let (seg, _) = segments(b);
+    for s in [
+        "head", "hand_l", "hand_r", "foot_l", "foot_r", "talus_l", "talus_r",
+    ] {
+        let parts: HashSet<u64> = seg[s].iter().copied().collect();
+        let n = b
+            .model
+            .elements
+            .iter()
+            .filter(|e| parts.contains(&e.part))
+            .count();
+        assert!(n > 0, "segment {s} has no elements");
+    }
+    let lm = b.binding.evaluate(&b.model);
+    // The body reaches from the soles to the top of the head and out to the hands.
+    let (lo, hi) = b.model.bounding_box().expect("nodes");
+    assert!(lo[2] < 10.0 && hi[2] > 1600.0, "{lo:?} {hi:?}");
+    assert!(lm["middle_finger_tip_l"][1] > 400.0);
+}
+
+#[test]
+fn parts_have_kinds_and_elastic_materials() {
+    let b = coarse();
+    for p in &b.model.parts {
+        assert_ne!(p.kind, PartKind::Other, "part {}", p.title);
+        let m = b.model.material(p.material).expect("material");
+        assert_eq!(m.keyword, "*MAT_ELASTIC");
+        assert!(m.text.starts_with("*MAT_ELASTIC"));
+        assert!(m.density.is_some() && m.youngs_modulus.is_some() && m.poisson_ratio.is_some());
+        assert!(b.model.section(p.section).is_some());
+    }
+}
+
+#[test]
+fn deterministic_bytes_and_fegltf_round_trip_with_binding() {
+    let (obj, rig) = source();
+    let again = body::build(&obj, &rig, Level::Coarse).expect("coarse body");
+    let b = coarse();
+    let json = b.binding.to_json();
+    let glb = repose::io::fegltf::write_glb_with_binding(&b.model, Some(&json)).expect("glb");
+    let glb2 =
+        repose::io::fegltf::write_glb_with_binding(&again.model, Some(&again.binding.to_json()))
+            .expect("glb");
+    assert!(glb == glb2, "two builds gave different bytes");
+    let back = repose::io::fegltf::read_glb(&glb).expect("read back");
+    assert_eq!(back, b.model);
+    let binding = repose::io::fegltf::read_binding(&glb)
+        .expect("binding")
+        .expect("present");
+    assert_eq!(binding, json);
+    assert_eq!(binding["version"], 1);
+    // The Khronos validator accepts it.
+    let path = std::env::temp_dir().join(format!("repose-body-{}.glb", std::process::id()));
+    std::fs::write(&path, &glb).expect("write");
+    let out = Command::new("node")
+        .arg(repo().join("scripts/validate-gltf.mjs"))
+        .arg(&path)
+        .output()
+        .expect("node is needed for the glTF validator");
+    let _ = std::fs::remove_file(&path);
+    assert!(
+        out.status.success(),
+        "validator: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
