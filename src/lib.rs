@@ -4,6 +4,7 @@
 //! and returns bytes and never touches the filesystem. The CLI in `src/main.rs` is the only code that does.
 
 pub mod anatomy;
+pub mod body;
 pub mod io;
 pub mod kinematics;
 pub mod model;

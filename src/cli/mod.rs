@@ -1,5 +1,6 @@
 //! Subcommands of the `repose` CLI.
 
+mod body;
 mod load;
 mod pose;
 mod quality;
@@ -107,6 +108,21 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Build the reference body from the Anny skin and rig (fetch them with scripts/fetch-anny.sh).
+    Body {
+        /// Mesh resolution: coarse (~30k nodes), standard (~150k), fine (~1M).
+        #[arg(long, default_value = "standard")]
+        level: String,
+        /// The Anny data: a folder holding anny/data/... (default: the cache of scripts/fetch-anny.sh).
+        #[arg(long)]
+        anny: Option<PathBuf>,
+        /// Output: .glb (binding inside) or .k (binding beside it as OUT.binding.json).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Print the quality report (JSON).
+        #[arg(long)]
+        report: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -195,6 +211,12 @@ pub fn main() -> ExitCode {
             binding,
             output,
         }),
+        Command::Body {
+            level,
+            anny,
+            output,
+            report,
+        } => body::run(&level, anny.as_deref(), &output, report),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
