@@ -59,7 +59,8 @@ enum Command {
         #[command(subcommand)]
         command: PostureCommand,
     },
-    /// Move a model's bones to a posture (angles in degrees, relative to the model's reference).
+    /// Move a model to a posture: bones rigidly, soft tissue of the joint regions by local dual
+    /// kriging (angles in degrees, relative to the model's reference posture).
     Pose {
         /// Input model (.k, .key, .dyn or .glb). Required for now: the default reference body does
         /// not exist yet.
