@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# The main job, until the reference body exists: the VIVA+ shoe deck from ../shared/data converted to
-# FE-glTF, described, judged for quality, and written back as a deck. Output goes to ./out/.
+# The main job on the embedded default model: fetch the Anny data (once), build the standard reference
+# body (once, cached), describe it, pose the right knee to 40 deg with soft-tissue smoothing, and
+# report the quality as the positioning paper's Table I. Output goes to ./out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-deck=${1:-../shared/data/vivaplus/vivaplus-shoes-standing.k}
+scripts/fetch-anny.sh >/dev/null
 cargo build --release --quiet
 bin=target/release/repose
 mkdir -p out
-$bin convert "$deck" -o out/model.glb
-$bin info out/model.glb
-$bin quality out/model.glb
-$bin convert out/model.glb -o out/model.k
-echo "open out/model.glb in any glTF viewer; out/model.k is the same model as one deck"
+$bin body --level standard -o out/body.glb
+$bin info out/body.glb
+$bin pose --set knee_r.flexion=40 -o out/knee40.glb
+$bin pose --set knee_r.flexion=40 -o out/knee40.k
+$bin sweep --motion knee_r.flexion --from 0 --to 40 --step 10
+echo "out/body.glb and out/knee40.glb open in any glTF viewer; out/knee40.k is the *NODE include of the posed body"

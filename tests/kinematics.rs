@@ -1189,16 +1189,17 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("knee_r.flexon"));
-    let o = repose(&[
-        "pose",
-        "--set",
-        "knee_r.flexion=45",
-        "--rigid-only",
-        "-o",
-        s(&out),
-    ]);
+    // Without a model the default is the standard reference body, built from the cached Anny data:
+    // with an empty cache that fails with the way to fetch it.
+    let empty = dir.join("empty-cache");
+    let o = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(["pose", "--set", "knee_r.flexion=45", "--rigid-only", "-o", s(&out)])
+        .env("REPOSE_CACHE", &empty)
+        .output()
+        .expect("runs");
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("reference body does not exist yet"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("scripts/fetch-anny.sh") && err.contains("reference body"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -32,7 +32,7 @@ fn from_wheel(wheel: &Path, name: &str) -> Result<Vec<u8>> {
 }
 
 /// The skin OBJ and rig JSON bytes from a folder (the cache, or an unpacked wheel).
-fn read_source(anny: Option<&Path>) -> Result<(Vec<u8>, Vec<u8>)> {
+pub(super) fn read_source(anny: Option<&Path>) -> Result<(Vec<u8>, Vec<u8>)> {
     let dir = match anny {
         Some(p) if p.is_file() => {
             let obj = from_wheel(p, OBJ)?;

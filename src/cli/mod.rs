@@ -4,6 +4,7 @@ mod body;
 mod load;
 mod pose;
 mod quality;
+mod reference;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -62,8 +63,7 @@ enum Command {
     /// Move a model to a posture: bones rigidly, soft tissue of the joint regions by local dual
     /// kriging (angles in degrees, relative to the model's reference posture).
     Pose {
-        /// Input model (.k, .key, .dyn or .glb). Required for now: the default reference body does
-        /// not exist yet.
+        /// Input model (.k, .key, .dyn or .glb; default: the standard reference body).
         model: Option<PathBuf>,
         /// One angle, MOTION=DEGREES (repeatable), e.g. --set knee_r.flexion=30.
         #[arg(long, value_name = "MOTION=DEG")]
@@ -91,7 +91,7 @@ enum Command {
     /// Write one joint region's kriging problem and repose's answer as JSON, for independent
     /// checking (scripts/explain_check.py compares it with scipy).
     Explain {
-        /// Input model (.k, .key, .dyn or .glb).
+        /// Input model (.k, .key, .dyn or .glb; default: the standard reference body).
         model: Option<PathBuf>,
         /// The joint whose region to explain, e.g. knee_r.
         #[arg(long)]

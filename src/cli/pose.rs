@@ -138,9 +138,11 @@ pub struct Setup {
 
 /// Load a model and its binding (`--binding FILE`, or the model's own).
 pub fn setup(model: Option<&Path>, binding: Option<&Path>) -> Result<Setup> {
-    let Some(model_path) = model else {
-        bail!("give a MODEL (.k or .glb): the default reference body does not exist yet");
+    let model_path = match model {
+        Some(p) => p.to_path_buf(),
+        None => super::reference::path()?,
     };
+    let model_path = model_path.as_path();
     let mut loaded = load::load(model_path)?;
     for w in &loaded.warnings {
         eprintln!("warning: {}:{}: {}", w.file, w.line, w.message);

@@ -59,8 +59,8 @@ impl QualityArgs {
 /// `repose sweep MODEL --motion ID --from A --to B --step S`: quality over a range of one motion.
 #[derive(Args, Debug, Clone)]
 pub struct SweepArgs {
-    /// Input model (.k, .key, .dyn or .glb).
-    pub model: PathBuf,
+    /// Input model (.k, .key, .dyn or .glb; default: the standard reference body).
+    pub model: Option<PathBuf>,
     /// Motion id, e.g. `knee_r.flexion`.
     #[arg(long)]
     pub motion: String,
@@ -149,7 +149,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             args.motion
         );
     }
-    let s = super::pose::setup(Some(&args.model), args.binding.as_deref())?;
+    let s = super::pose::setup(args.model.as_deref(), args.binding.as_deref())?;
     let model = &s.loaded.model;
     let topo = Topology::new(model).context("cannot resolve the model's connectivity")?;
     let options = QualityOptions::default();
