@@ -1104,10 +1104,34 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
         "--set",
         "neck.axial_rotation=20",
         "--rigid-only",
+        "--deck",
         "-o",
         s(&out_k),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Without --deck a .k output is the *NODE include with the original ids.
+    let nodes_k = dir.join("posed_nodes.k");
+    let o = repose(&[
+        "pose",
+        s(&deck),
+        "--set",
+        "elbow_l.flexion=30",
+        "--rigid-only",
+        "-o",
+        s(&nodes_k),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let include = std::fs::read_to_string(&nodes_k).expect("read");
+    assert!(
+        include.starts_with("*KEYWORD\n*NODE\n"),
+        "{}",
+        &include[..include.len().min(80)]
+    );
+    let cards = include
+        .lines()
+        .filter(|l| !l.starts_with(['*', '$']))
+        .count();
+    assert_eq!(cards, fig.model.nodes.len());
     let before = std::fs::read_to_string(&deck).expect("read");
     let after = std::fs::read_to_string(&out_k).expect("read");
     assert_eq!(before.lines().count(), after.lines().count());
@@ -1193,13 +1217,23 @@ fn cli_pose_moves_only_the_bones_below_the_knee() {
     // with an empty cache that fails with the way to fetch it.
     let empty = dir.join("empty-cache");
     let o = Command::new(env!("CARGO_BIN_EXE_repose"))
-        .args(["pose", "--set", "knee_r.flexion=45", "--rigid-only", "-o", s(&out)])
+        .args([
+            "pose",
+            "--set",
+            "knee_r.flexion=45",
+            "--rigid-only",
+            "-o",
+            s(&out),
+        ])
         .env("REPOSE_CACHE", &empty)
         .output()
         .expect("runs");
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("scripts/fetch-anny.sh") && err.contains("reference body"), "{err}");
+    assert!(
+        err.contains("scripts/fetch-anny.sh") && err.contains("reference body"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

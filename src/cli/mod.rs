@@ -81,10 +81,14 @@ enum Command {
         /// together when the pose separates them.
         #[arg(long)]
         merge_joints: bool,
+        /// With a .k output: write the whole deck (every file of a deck input, only node coordinates
+        /// changed) instead of the `*NODE` include.
+        #[arg(long)]
+        deck: bool,
         /// The binding file (default: NAME.binding.json beside a deck, extras.repose.binding in .glb).
         #[arg(long, value_name = "FILE")]
         binding: Option<PathBuf>,
-        /// Output file (.glb, .k, .key or .dyn); a deck input keeps every other byte.
+        /// Output file: .glb, or .k/.key/.dyn (the `*NODE` include with the original ids; see --deck).
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -185,6 +189,7 @@ pub fn main() -> ExitCode {
             mirror,
             rigid_only,
             merge_joints,
+            deck,
             binding,
             output,
         } => pose::pose(pose::PoseArgs {
@@ -194,6 +199,7 @@ pub fn main() -> ExitCode {
             mirror,
             rigid_only,
             merge_joints,
+            deck,
             binding,
             output,
         }),

@@ -123,6 +123,7 @@ pub struct PoseArgs {
     pub mirror: bool,
     pub rigid_only: bool,
     pub merge_joints: bool,
+    pub deck: bool,
     pub binding: Option<PathBuf>,
     pub output: PathBuf,
 }
@@ -259,7 +260,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         }
     }
     let moved = before.iter().zip(&after).filter(|(a, b)| a != b).count();
-    let written = load::save(&loaded, &after, &args.output, false, false)?;
+    let written = load::save(&loaded, &after, &args.output, false, !args.deck)?;
     println!(
         "{}: {moved} of {} nodes moved {how}",
         posture.to_fragment(),

@@ -8,7 +8,8 @@ use repose::body::{self, Level};
 
 /// Where the built standard reference body is cached.
 pub fn cached_path() -> Result<PathBuf> {
-    let anny = super::body::default_cache().context("no cache folder: set HOME, XDG_CACHE_HOME or REPOSE_CACHE")?;
+    let anny = super::body::default_cache()
+        .context("no cache folder: set HOME, XDG_CACHE_HOME or REPOSE_CACHE")?;
     let root = anny.parent().map(PathBuf::from).unwrap_or(anny);
     Ok(root.join("reference-body-standard.glb"))
 }
@@ -19,11 +20,16 @@ pub fn path() -> Result<PathBuf> {
     if path.is_file() {
         return Ok(path);
     }
-    eprintln!("building the standard reference body once (cached as {})", path.display());
+    eprintln!(
+        "building the standard reference body once (cached as {})",
+        path.display()
+    );
     let (obj, rig) = super::body::read_source(None)
         .context("the default model (the standard reference body) is built from the Anny data")?;
     let b = body::build(&obj, &rig, Level::Standard)?;
-    let attachments = [("binding".to_string(), b.binding.to_json())].into_iter().collect();
+    let attachments = [("binding".to_string(), b.binding.to_json())]
+        .into_iter()
+        .collect();
     let bytes = repose::io::fegltf::write_glb_with(&b.model, &attachments)?;
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
