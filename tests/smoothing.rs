@@ -315,4 +315,56 @@ mod limb {
         nan[1][1] = f64::NAN;
         assert!(p.table.pose(&[IDENTITY, nan]).is_err());
     }
+
+    #[test]
+    fn rotation_aware_blend_is_exact_at_bones_and_for_rigid_motions() {
+        use repose::smoothing::{pose_rotation_aware, RegionFrame};
+        let l = limb();
+        let p = prepare(
+            &l.positions,
+            &l.bone,
+            2,
+            &region(),
+            &PrepareOptions::default(),
+        )
+        .expect("prepares");
+        let frames = [RegionFrame {
+            centre: [0.0, 0.0, 0.0],
+            proximal: 0,
+        }];
+        let same = pose_rotation_aware(&p.table, &p.region_of, &frames, &[IDENTITY, IDENTITY])
+            .expect("poses");
+        assert!(same
+            .iter()
+            .zip(&l.positions)
+            .all(|(a, b)| close(a, b, 1e-9)));
+        let mut t = knee(30.0);
+        t[1][3] = 4.0;
+        let rigid = pose_rotation_aware(&p.table, &p.region_of, &frames, &[t, t]).expect("poses");
+        assert!(rigid
+            .iter()
+            .zip(&l.positions)
+            .all(|(a, b)| close(a, &apply(&t, b), 1e-9)));
+        let tr = [IDENTITY, knee(60.0)];
+        let posed = pose_rotation_aware(&p.table, &p.region_of, &frames, &tr).expect("poses");
+        for (i, x) in l.positions.iter().enumerate() {
+            if l.bone[i].is_some() || p.region_of[i].is_none() {
+                assert!(
+                    close(&posed[i], &apply(&tr[p.home[i] as usize], x), 1e-9),
+                    "node {i} moves rigidly"
+                );
+            }
+        }
+        // On the knee axis' plane of symmetry, the tissue turns: every region node keeps its distance
+        // from the axis (the y axis through the centre), which a linear blend does not.
+        for &i in &p.regions[0].nodes {
+            let (x, y) = (l.positions[i], posed[i]);
+            let r0 = (x[0] * x[0] + x[2] * x[2]).sqrt();
+            let r1 = (y[0] * y[0] + y[2] * y[2]).sqrt();
+            assert!(
+                (r0 - r1).abs() < 1e-9 && (x[1] - y[1]).abs() < 1e-9,
+                "node {i}: {r0} -> {r1}"
+            );
+        }
+    }
 }

@@ -81,6 +81,10 @@ enum Command {
         /// together when the pose separates them.
         #[arg(long)]
         merge_joints: bool,
+        /// Turn the region tissue with the joint (kriged segment weights applied to the joint
+        /// rotation) instead of the plain kriging blend: keeps tissue volume at large angles.
+        #[arg(long, conflicts_with = "rigid_only")]
+        rotation_aware: bool,
         /// With a .k output: write the whole deck (every file of a deck input, only node coordinates
         /// changed) instead of the `*NODE` include.
         #[arg(long)]
@@ -189,6 +193,7 @@ pub fn main() -> ExitCode {
             mirror,
             rigid_only,
             merge_joints,
+            rotation_aware,
             deck,
             binding,
             output,
@@ -199,6 +204,7 @@ pub fn main() -> ExitCode {
             mirror,
             rigid_only,
             merge_joints,
+            rotation_aware,
             deck,
             binding,
             output,

@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
 use repose::smoothing::{
-    bone_segments, drifting, joint_pairs, merge, tolerance, Positioner, PrepareOptions,
+    bone_segments, drifting, joint_pairs, merge, tolerance, Blend, Positioner, PrepareOptions,
 };
 
 use super::load;
@@ -123,6 +123,7 @@ pub struct PoseArgs {
     pub mirror: bool,
     pub rigid_only: bool,
     pub merge_joints: bool,
+    pub rotation_aware: bool,
     pub deck: bool,
     pub binding: Option<PathBuf>,
     pub output: PathBuf,
@@ -199,6 +200,11 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         }
     }
     let before = loaded.model.positions();
+    let blend = if args.rotation_aware {
+        Blend::RotationAware
+    } else {
+        Blend::Kriging
+    };
     let (after, how) = if args.rigid_only {
         let pose = skeleton.forward(&posture)?;
         (
@@ -227,8 +233,11 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             .filter(|r| !r.nodes.is_empty())
             .count();
         (
-            positioner.pose(&posture)?,
-            format!("(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging)"),
+            positioner.pose_with(&posture, blend)?,
+            format!(
+                "(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging{})",
+                if args.rotation_aware { ", rotation-aware" } else { "" }
+            ),
         )
     };
     let mut after = after;

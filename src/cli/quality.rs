@@ -7,7 +7,7 @@ use clap::Args;
 use repose::kinematics::{apply_rigid, Posture, Skeleton};
 use repose::model::Topology;
 use repose::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
-use repose::smoothing::{Positioner, PrepareOptions};
+use repose::smoothing::{Blend, Positioner, PrepareOptions};
 use repose::FeModel;
 
 /// `repose quality MODEL [--json | --csv FILE]`: mesh quality and explicit time step.
@@ -79,6 +79,9 @@ pub struct SweepArgs {
     /// Move only the bones (soft tissue stays): the baseline the smoothing improves on.
     #[arg(long)]
     pub rigid_only: bool,
+    /// The rotation-aware blend instead of plain kriging (see `repose pose --rotation-aware`).
+    #[arg(long, conflicts_with = "rigid_only")]
+    pub rotation_aware: bool,
 }
 
 /// Evaluate `model` and print the summary (or JSON); write the CSV if asked.
@@ -177,7 +180,12 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
                 s.model_path.display()
             )
         })?;
-        Box::new(move |p| Ok(positioner.pose(p)?))
+        let blend = if args.rotation_aware {
+            Blend::RotationAware
+        } else {
+            Blend::Kriging
+        };
+        Box::new(move |p| Ok(positioner.pose_with(p, blend)?))
     };
     println!(
         "{} on {} ({}; pre-processor metrics, Jacobian ratio at corner nodes)",

@@ -5,11 +5,13 @@ mod kriging;
 mod pairs;
 mod positioner;
 mod prepare;
+mod rotational;
 mod table;
 
 pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
 pub use pairs::{drifting, joint_pairs, merge, tolerance, Drift, NodePair};
-pub use positioner::{bone_segments, Positioner, PositionerError};
+pub use positioner::{bone_segments, Blend, Positioner, PositionerError};
 pub use prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region, RegionSetup};
+pub use rotational::{pose_rotation_aware, RegionFrame};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};

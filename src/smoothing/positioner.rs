@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use super::prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region};
+use super::rotational::{pose_rotation_aware, RegionFrame};
 use super::table::{Affine, PoseError};
 use crate::anatomy::{AnatomyError, Binding, SegmentNodes};
 use crate::kinematics::{Catalog, ModelSkeletonError, PointSpec, Posture, PostureError, Skeleton};
@@ -35,8 +36,20 @@ pub struct Positioner {
     pub prepared: Prepared,
     /// The regions, named by joint, in the order of `prepared.regions`.
     pub regions: Vec<Region>,
+    /// Per region, what the rotation-aware blend needs.
+    pub frames: Vec<RegionFrame>,
     /// The segment of every bone node (by node index).
     pub bone: Vec<Option<u32>>,
+}
+
+/// How region nodes follow the bones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Blend {
+    /// `Σ_s T_s h_s(x)`: exactly the paper's dual kriging of the posed control points.
+    #[default]
+    Kriging,
+    /// The kriged segment weights applied to the joint's rotation (see [`pose_rotation_aware`]).
+    RotationAware,
 }
 
 fn point(
@@ -103,12 +116,34 @@ impl Positioner {
             return Err(PositionerError::SegmentNotInTree { segment });
         }
         let mut regions = Vec::new();
+        let mut frames = Vec::new();
         for j in &catalog.joints {
             if let Some(r) = &j.region {
+                let centre = point(&r.centre, &landmarks, &j.joint)?;
                 regions.push(Region {
                     name: j.joint.clone(),
-                    centre: point(&r.centre, &landmarks, &j.joint)?,
+                    centre,
                     radius: r.radius_mm,
+                });
+                // The proximal segment: the joint's, or the level nearest the trunk.
+                let levels = j.levels.as_deref().unwrap_or(&[]);
+                let name = j.proximal.clone().or_else(|| {
+                    levels
+                        .iter()
+                        .find(|l| !levels.iter().any(|m| m.distal == l.proximal))
+                        .map(|l| l.proximal.clone())
+                });
+                let proximal = name
+                    .as_deref()
+                    .and_then(|n| skeleton.segment_index(n))
+                    .ok_or_else(|| PositionerError::SegmentNotInTree {
+                        segment: name
+                            .clone()
+                            .unwrap_or_else(|| format!("(proximal of {})", j.joint)),
+                    })?;
+                frames.push(RegionFrame {
+                    centre,
+                    proximal: proximal as u32,
                 });
             }
         }
@@ -123,6 +158,7 @@ impl Positioner {
             skeleton,
             prepared,
             regions,
+            frames,
             bone,
         })
     }
@@ -142,6 +178,24 @@ impl Positioner {
 
     /// Node positions (aligned with the model's nodes) in a posture.
     pub fn pose(&self, posture: &Posture) -> Result<Vec<[f64; 3]>, PositionerError> {
-        Ok(self.prepared.table.pose(&self.transforms(posture)?)?)
+        self.pose_with(posture, Blend::Kriging)
+    }
+
+    /// Node positions in a posture with the given blend.
+    pub fn pose_with(
+        &self,
+        posture: &Posture,
+        blend: Blend,
+    ) -> Result<Vec<[f64; 3]>, PositionerError> {
+        let t = self.transforms(posture)?;
+        Ok(match blend {
+            Blend::Kriging => self.prepared.table.pose(&t)?,
+            Blend::RotationAware => pose_rotation_aware(
+                &self.prepared.table,
+                &self.prepared.region_of,
+                &self.frames,
+                &t,
+            )?,
+        })
     }
 }
