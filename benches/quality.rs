@@ -1,7 +1,9 @@
 //! Full quality evaluation of a generated 150k-element hex model (structured 50 x 50 x 60 grid of
 //! 2 mm cells with seeded jitter), natively on one core. Prints ms per evaluation.
 //!
-//!     cargo bench --bench quality
+//!     cargo bench --bench quality [-- RUNS]
+//!
+//! RUNS (default 20) sets the timed runs of each; `-- 1` suits `valgrind --tool=callgrind`.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -97,6 +99,11 @@ fn main() {
     let topo = Topology::new(&model).expect("generated topology");
     let positions = model.positions();
     let options = QualityOptions::default();
+    // cargo passes `--bench`; the first argument that is a number is the run count.
+    let runs = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse::<usize>().ok())
+        .unwrap_or(20);
     println!(
         "{} hex elements, {} nodes",
         model.elements.len(),
@@ -119,7 +126,7 @@ fn main() {
             total / runs as f64
         );
     };
-    time("element metrics only", 20, &mut || {
+    time("element metrics only", runs, &mut || {
         let mut corners = [[0.0; 3]; 8];
         let mut acc = 0.0;
         for idx in &topo.element_nodes {
@@ -130,7 +137,7 @@ fn main() {
         }
         black_box(acc);
     });
-    time("full report (evaluate)", 20, &mut || {
+    time("full report (evaluate)", runs, &mut || {
         black_box(evaluate(&model, &topo, &positions, &options).expect("report"));
     });
 }

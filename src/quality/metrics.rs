@@ -3,7 +3,8 @@
 use serde::Serialize;
 
 use super::geom::{cos_between, cross, dot, norm, norm2, sub, V3};
-use super::verdict;
+use super::hex_corners::{HexCorners, HEX_QUADS};
+use super::verdict::{self, QuadFace};
 use super::QualityError;
 use crate::model::ElementKind;
 
@@ -179,16 +180,8 @@ impl Metric {
 /// right-hand normal of 0 1 2 points to): n2 n1 n5 / n3 n4 n6.
 pub const PENTA6_TO_VTK_WEDGE: [usize; 6] = [1, 0, 4, 2, 3, 5];
 
-// Faces of each solid, outward for a positive element (the same as the model's validation uses),
-// so that their vector areas also give the volume. Together they hold every edge.
-const HEX_QUADS: [[usize; 4]; 6] = [
-    [0, 3, 2, 1],
-    [4, 5, 6, 7],
-    [0, 1, 5, 4],
-    [1, 2, 6, 5],
-    [2, 3, 7, 6],
-    [3, 0, 4, 7],
-];
+// Faces of the other solids, outward for a positive element (as the hexahedron's `HEX_QUADS`), so
+// that their vector areas also give the volume. Together they hold every edge.
 const PENTA_QUADS: [[usize; 4]; 3] = [[0, 3, 2, 1], [1, 2, 5, 4], [3, 0, 4, 5]];
 const PENTA_TRIS: [[usize; 3]; 2] = [[0, 1, 4], [2, 3, 5]];
 const TET_TRIS: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]];
@@ -310,6 +303,7 @@ impl Faces {
     }
 }
 
+#[inline(always)]
 fn centroid_from<const N: usize>(origin: V3, pts: &[V3; N]) -> V3 {
     let mut c = [0.0; 3];
     for p in pts {
@@ -320,48 +314,70 @@ fn centroid_from<const N: usize>(origin: V3, pts: &[V3; N]) -> V3 {
     c
 }
 
-fn faces<const N: usize>(p: &[V3; N], quads: &[[usize; 4]], tris: &[[usize; 3]]) -> Faces {
-    let origin = p[0];
-    let mut f = Faces {
+impl Faces {
+    const NONE: Faces = Faces {
         warp_cos: 1.0,
         skew_sin: 0.0,
-        verdict_skew: if quads.is_empty() { f64::NAN } else { 0.0 },
+        verdict_skew: 0.0,
         twice_area2_max: 0.0,
         six_volume: 0.0,
         len2_min: f64::INFINITY,
         len2_max: 0.0,
     };
-    for quad in quads {
-        let q = quad.map(|i| p[i]);
-        let face = verdict::quad_face(&q);
-        f.warp_cos = nan_min(f.warp_cos, face.warp_cos);
-        f.skew_sin = nan_max(f.skew_sin, face.skew);
-        f.verdict_skew = nan_max(f.verdict_skew, face.skew);
-        f.twice_area2_max = f.twice_area2_max.max(norm2(face.twice_area));
-        f.six_volume += dot(centroid_from(origin, &q), face.twice_area);
+
+    #[inline(always)]
+    fn add_quad(&mut self, origin: V3, q: &[V3; 4], face: &QuadFace) {
+        self.warp_cos = nan_min(self.warp_cos, face.warp_cos);
+        self.skew_sin = nan_max(self.skew_sin, face.skew);
+        self.verdict_skew = nan_max(self.verdict_skew, face.skew);
+        self.twice_area2_max = self.twice_area2_max.max(norm2(face.twice_area));
+        self.six_volume += dot(centroid_from(origin, q), face.twice_area);
         for l2 in face.edge_len2 {
-            f.len2_min = f.len2_min.min(l2);
-            f.len2_max = f.len2_max.max(l2);
+            self.len2_min = self.len2_min.min(l2);
+            self.len2_max = self.len2_max.max(l2);
         }
     }
-    for tri in tris {
-        let t = tri.map(|i| p[i]);
+
+    fn add_tri(&mut self, origin: V3, t: &[V3; 3]) {
         let twice_area = cross(sub(t[1], t[0]), sub(t[2], t[0]));
-        f.skew_sin = nan_max(f.skew_sin, tri_skew_sin(&t));
-        f.twice_area2_max = f.twice_area2_max.max(norm2(twice_area));
-        f.six_volume += dot(centroid_from(origin, &t), twice_area);
+        self.skew_sin = nan_max(self.skew_sin, tri_skew_sin(t));
+        self.twice_area2_max = self.twice_area2_max.max(norm2(twice_area));
+        self.six_volume += dot(centroid_from(origin, t), twice_area);
         for (a, b) in [(0, 1), (1, 2), (2, 0)] {
             let l2 = norm2(sub(t[b], t[a]));
-            f.len2_min = f.len2_min.min(l2);
-            f.len2_max = f.len2_max.max(l2);
+            self.len2_min = self.len2_min.min(l2);
+            self.len2_max = self.len2_max.max(l2);
         }
+    }
+}
+
+/// The faces of a penta or tet (the hexahedron shares its corners' values with its faces instead).
+fn faces<const N: usize>(p: &[V3; N], quads: &[[usize; 4]], tris: &[[usize; 3]]) -> Faces {
+    let mut f = Faces {
+        verdict_skew: if quads.is_empty() { f64::NAN } else { 0.0 },
+        ..Faces::NONE
+    };
+    for quad in quads {
+        let q = quad.map(|i| p[i]);
+        f.add_quad(p[0], &q, &verdict::quad_face(&q));
+    }
+    for tri in tris {
+        f.add_tri(p[0], &tri.map(|i| p[i]));
     }
     f
 }
 
 fn hex(p: &[V3; 8]) -> ElementQuality {
-    let v = verdict::hex(p);
-    let f = faces(p, &HEX_QUADS, &[]);
+    let corners = HexCorners::new(p);
+    let v = verdict::hex(p, &corners);
+    let mut f = Faces::NONE;
+    let quad = |[a, b, c, d]: [usize; 4]| [p[a], p[b], p[c], p[d]];
+    f.add_quad(p[0], &quad(HEX_QUADS[0]), &corners.face::<0>());
+    f.add_quad(p[0], &quad(HEX_QUADS[1]), &corners.face::<1>());
+    f.add_quad(p[0], &quad(HEX_QUADS[2]), &corners.face::<2>());
+    f.add_quad(p[0], &quad(HEX_QUADS[3]), &corners.face::<3>());
+    f.add_quad(p[0], &quad(HEX_QUADS[4]), &corners.face::<4>());
+    f.add_quad(p[0], &quad(HEX_QUADS[5]), &corners.face::<5>());
     let volume = f.six_volume / 6.0;
     ElementQuality {
         warpage_deg: deg_from_cos(f.warp_cos),

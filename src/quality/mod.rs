@@ -8,6 +8,7 @@
 //!   positioning paper's Table I) and Verdict's (as VTK's vtkMeshQuality computes it).
 
 mod geom;
+mod hex_corners;
 mod metrics;
 mod report;
 pub mod timestep;

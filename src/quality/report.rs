@@ -230,9 +230,16 @@ pub fn evaluate(
         });
     }
 
-    // Part ids in order, each with its material, resolved once.
+    // Part ids in order, each with its material and wave speeds, resolved once. Elements come in
+    // runs of one part, so the runs' ids are few to sort.
     let mut part_ids: Vec<u64> = model.parts.iter().map(|p| p.id).collect();
-    part_ids.extend(model.elements.iter().map(|e| e.part));
+    let mut run: Option<u64> = None;
+    for e in &model.elements {
+        if run != Some(e.part) {
+            part_ids.push(e.part);
+            run = Some(e.part);
+        }
+    }
     part_ids.sort_unstable();
     part_ids.dedup();
     let part_slot: HashMap<u64, usize> = part_ids
@@ -244,9 +251,16 @@ pub fn evaluate(
         .iter()
         .map(|&id| PartMaterial::resolve(model, id))
         .collect();
+    // Each part's wave speed by element kind (NaN for rigid parts, so that their time step is NaN).
+    let wave_speeds: Vec<[f64; ElementKind::ALL.len()]> = materials
+        .iter()
+        .map(|m| ElementKind::ALL.map(|k| m.props().map_or(f64::NAN, |p| p.wave_speed(k))))
+        .collect();
 
+    // One pass: each element's record, accumulated into its part's summary; the overall summary
+    // is the parts' merged.
+    let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
     let mut elements = Vec::with_capacity(model.elements.len());
-    let mut element_slot = Vec::with_capacity(model.elements.len());
     let mut last: Option<(u64, usize)> = None;
     let mut corners = [[0.0; 3]; 8];
     for (e, idx) in model.elements.iter().zip(&topo.element_nodes) {
@@ -270,29 +284,26 @@ pub fn evaluate(
                 s
             }
         };
-        let time_step = materials
+        // MaterialProps::time_step with the part's wave speed looked up.
+        let wave_speed = wave_speeds
             .get(slot)
-            .and_then(PartMaterial::props)
-            .map_or(f64::NAN, |m| {
-                m.time_step(e.kind, quality.characteristic_length)
-            });
-        elements.push(ElementRecord {
+            .map_or(f64::NAN, |w| w[e.kind as usize]);
+        let record = ElementRecord {
             id: e.id,
             part: e.part,
             kind: e.kind,
             quality,
-            time_step,
-        });
-        element_slot.push(slot);
+            time_step: quality.characteristic_length / wave_speed,
+        };
+        if let Some(acc) = per_part.get_mut(slot) {
+            acc.add(&record, &options.thresholds);
+        }
+        elements.push(record);
     }
 
     let mut overall = Accumulator::default();
-    let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
-    for (r, &slot) in elements.iter().zip(&element_slot) {
-        overall.add(r, &options.thresholds);
-        if let Some(acc) = per_part.get_mut(slot) {
-            acc.add(r, &options.thresholds);
-        }
+    for acc in &per_part {
+        overall.merge(acc);
     }
     let mut overall = overall.finish();
     if options.histogram_bins > 0 {
@@ -361,7 +372,8 @@ pub fn evaluate(
 #[derive(Default)]
 struct Accumulator {
     elements: usize,
-    by_kind: BTreeMap<ElementKind, usize>,
+    /// Elements by kind, in [`ElementKind::ALL`] order.
+    by_kind: [usize; ElementKind::ALL.len()],
     stats: [Stat; Metric::ALL.len()],
     beyond: ThresholdCounts,
     inverted: Vec<u64>,
@@ -392,31 +404,43 @@ impl Default for Stat {
     }
 }
 
+impl Stat {
+    /// Take in a value of element `id`: lower (higher) values win, and the lower id on ties.
+    #[inline]
+    fn add(&mut self, value: f64, id: u64) {
+        self.count += 1;
+        let (min, max) = (&mut self.min, &mut self.max);
+        if value < min.value || (value == min.value && id < min.element) {
+            *min = Extreme { value, element: id };
+        }
+        if value > max.value || (value == max.value && id < max.element) {
+            *max = Extreme { value, element: id };
+        }
+    }
+
+    /// Take in another set's statistics: the same as adding its values one by one.
+    fn merge(&mut self, other: &Stat) {
+        if other.count > 0 {
+            let count = self.count + other.count;
+            self.add(other.min.value, other.min.element);
+            self.add(other.max.value, other.max.element);
+            self.count = count;
+        }
+    }
+}
+
 impl Accumulator {
+    #[inline]
     fn add(&mut self, r: &ElementRecord, t: &Thresholds) {
         self.elements += 1;
-        *self.by_kind.entry(r.kind).or_default() += 1;
+        self.by_kind[r.kind as usize] += 1;
         if r.quality.degenerate {
             self.degenerate.push(r.id);
             return;
         }
         for (stat, v) in self.stats.iter_mut().zip(r.values()) {
-            if !v.is_finite() {
-                continue;
-            }
-            stat.count += 1;
-            let (min, max) = (&mut stat.min, &mut stat.max);
-            if v < min.value || (v == min.value && r.id < min.element) {
-                *min = Extreme {
-                    value: v,
-                    element: r.id,
-                };
-            }
-            if v > max.value || (v == max.value && r.id < max.element) {
-                *max = Extreme {
-                    value: v,
-                    element: r.id,
-                };
+            if v.is_finite() {
+                stat.add(v, r.id);
             }
         }
         let q = &r.quality;
@@ -431,12 +455,36 @@ impl Accumulator {
         }
     }
 
+    /// Take in another set of elements' accumulation (the order does not matter: ids are sorted
+    /// when finished).
+    fn merge(&mut self, other: &Accumulator) {
+        self.elements += other.elements;
+        for (n, m) in self.by_kind.iter_mut().zip(other.by_kind) {
+            *n += m;
+        }
+        for (s, o) in self.stats.iter_mut().zip(&other.stats) {
+            s.merge(o);
+        }
+        let (b, o) = (&mut self.beyond, &other.beyond);
+        b.jacobian_ratio_below += o.jacobian_ratio_below;
+        b.warpage_deg_above += o.warpage_deg_above;
+        b.aspect_ratio_above += o.aspect_ratio_above;
+        b.skew_deg_above += o.skew_deg_above;
+        b.time_step_below += o.time_step_below;
+        self.inverted.extend_from_slice(&other.inverted);
+        self.degenerate.extend_from_slice(&other.degenerate);
+    }
+
     fn finish(mut self) -> Summary {
         self.inverted.sort_unstable();
         self.degenerate.sort_unstable();
         Summary {
             elements: self.elements,
-            by_kind: self.by_kind,
+            by_kind: ElementKind::ALL
+                .into_iter()
+                .zip(self.by_kind)
+                .filter(|&(_, n)| n > 0)
+                .collect(),
             metrics: Metric::ALL
                 .iter()
                 .zip(self.stats)

@@ -4,6 +4,7 @@
 //! reports as degenerate.
 
 use super::geom::{add, cross, det, dot, norm, norm2, sub, V3};
+use super::hex_corners::{HexCorners, HEX_CORNERS};
 
 /// Verdict's `VERDICT_DBL_MIN`, below which it treats a length or area as zero.
 const DBL_MIN: f64 = 1.0e-30;
@@ -46,14 +47,26 @@ pub(crate) fn quad_face(p: &[V3; 4]) -> QuadFace {
         sub(p[3], p[2]),
         sub(p[0], p[3]),
     ];
-    let edge_len2 = edges.map(norm2);
-    let c = [
+    let edge_len2 = [
+        norm2(edges[0]),
+        norm2(edges[1]),
+        norm2(edges[2]),
+        norm2(edges[3]),
+    ];
+    let corner_normals = [
         cross(edges[3], edges[0]),
         cross(edges[0], edges[1]),
         cross(edges[1], edges[2]),
         cross(edges[2], edges[3]),
     ];
-    let cl2 = c.map(norm2);
+    quad_face_from(edges, edge_len2, corner_normals)
+}
+
+/// [`quad_face`] from the edges, their squared lengths and the corner normals (which a solid's
+/// faces share with its corners).
+#[inline(always)]
+pub(crate) fn quad_face_from(edges: [V3; 4], edge_len2: [f64; 4], c: [V3; 4]) -> QuadFace {
+    let cl2 = [norm2(c[0]), norm2(c[1]), norm2(c[2]), norm2(c[3])];
     let tiny = cl2.iter().any(|&l2| l2 < DBL_MIN * DBL_MIN);
     let w = (dot(c[0], c[2]) / (cl2[0] * cl2[2]).sqrt())
         .min(dot(c[1], c[3]) / (cl2[1] * cl2[3]).sqrt());
@@ -227,20 +240,8 @@ fn hex_axes(p: &[V3; 8]) -> [V3; 3] {
     [sub(right, left), sub(back, front), sub(top, bottom)]
 }
 
-/// At each corner: the corner and its three neighbours in the order that gives a positive determinant
-/// for a right-handed element.
-const HEX_CORNERS: [[usize; 4]; 8] = [
-    [0, 1, 3, 4],
-    [1, 2, 0, 5],
-    [2, 3, 1, 6],
-    [3, 0, 2, 7],
-    [4, 7, 5, 0],
-    [5, 4, 6, 1],
-    [6, 5, 7, 2],
-    [7, 6, 4, 3],
-];
-
-pub(crate) fn hex(p: &[V3; 8]) -> Hex {
+/// `corners` are `p`'s (see [`HexCorners`]).
+pub(crate) fn hex(p: &[V3; 8], corners: &HexCorners) -> Hex {
     let axes = hex_axes(p);
     let centre_det = det(axes[0], axes[1], axes[2]);
     let centre_len2 = [norm2(axes[0]), norm2(axes[1]), norm2(axes[2])];
@@ -249,10 +250,9 @@ pub(crate) fn hex(p: &[V3; 8]) -> Hex {
     let mut min_len2 = centre_len2[0].min(centre_len2[1]).min(centre_len2[2]);
     let mut corner_min = f64::INFINITY;
     let mut corner_max_abs: f64 = 0.0;
-    for [c, a, b, d] in HEX_CORNERS {
-        let (x, y, z) = (sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c]));
-        let j = det(x, y, z);
-        let (lx, ly, lz) = (norm2(x), norm2(y), norm2(z));
+    for c in 0..HEX_CORNERS.len() {
+        let j = corners.jacobian(c);
+        let [lx, ly, lz] = corners.len2[c];
         min_len2 = min_len2.min(lx).min(ly).min(lz);
         jacobian = jacobian.min(j);
         scaled = scaled.min(j / (lx * ly * lz).sqrt());
@@ -348,7 +348,7 @@ mod tests {
             [a, b, c],
             [0.0, b, c],
         ];
-        let h = hex(&p);
+        let h = hex(&p, &HexCorners::new(&p));
         assert_eq!((h.jacobian, h.scaled_jacobian, h.skew), (6.0, 1.0, 0.0));
         assert_eq!((h.corner_min, h.corner_max_abs), (6.0, 6.0));
     }
