@@ -505,37 +505,43 @@ impl Accumulator {
 
 /// Fill every metric's histogram in one pass over the elements.
 fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usize) {
-    // Each metric's low end and bins per unit (0 for a constant metric: every value in bin 0).
-    let ranges: Vec<Option<(f64, f64)>> = metrics
-        .iter()
-        .map(|s| {
-            let (lo, hi) = (s.min?.value, s.max?.value);
-            Some((
+    const N: usize = Metric::ALL.len();
+    // Each metric's low end and bins per unit (0 for a constant metric: every value in bin 0),
+    // None without values.
+    let mut ranges: [Option<(f64, f64)>; N] = [None; N];
+    for (range, s) in ranges.iter_mut().zip(metrics.iter()) {
+        *range = s.min.zip(s.max).map(|(lo, hi)| {
+            let (lo, hi) = (lo.value, hi.value);
+            (
                 lo,
                 if hi > lo {
                     bins as f64 / (hi - lo)
                 } else {
                     0.0
                 },
-            ))
-        })
-        .collect();
-    let mut counts = vec![vec![0usize; bins]; metrics.len()];
+            )
+        });
+    }
+    // Bin `b` of the metric `m` at `m * bins + b`.
+    let mut counts = vec![0usize; N * bins];
+    let last = bins as i64 - 1;
     for r in elements.iter().filter(|r| !r.quality.degenerate) {
-        for ((v, range), c) in r.values().into_iter().zip(&ranges).zip(counts.iter_mut()) {
+        for (m, (v, range)) in r.values().into_iter().zip(ranges).enumerate() {
             if let (Some((lo, scale)), true) = (range, v.is_finite()) {
-                if let Some(slot) = c.get_mut((((v - lo) * scale) as usize).min(bins - 1)) {
+                // Saturating: NaN (0 x inf) to bin 0, beyond the top to the last bin.
+                let bin = (((v - lo) * scale) as i64).clamp(0, last) as usize;
+                if let Some(slot) = counts.get_mut(m * bins + bin) {
                     *slot += 1;
                 }
             }
         }
     }
-    for ((s, range), counts) in metrics.iter_mut().zip(ranges).zip(counts) {
+    for ((s, range), counts) in metrics.iter_mut().zip(ranges).zip(counts.chunks(bins)) {
         s.histogram = match (range, s.max) {
             (Some((lo, _)), Some(max)) => Some(Histogram {
                 lo,
                 hi: max.value,
-                counts,
+                counts: counts.to_vec(),
             }),
             _ => None,
         };
