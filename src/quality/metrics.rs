@@ -303,15 +303,27 @@ impl Faces {
     }
 }
 
+/// `(p - origin) / n`: a point's share of the centroid of `n` points, relative to `origin`.
 #[inline(always)]
-fn centroid_from<const N: usize>(origin: V3, pts: &[V3; N]) -> V3 {
+fn share(origin: V3, p: V3, n: usize) -> V3 {
+    [0, 1, 2].map(|a| (p[a] - origin[a]) / n as f64)
+}
+
+/// The centroid (relative to the origin of the shares) of points from their [`share`]s.
+#[inline(always)]
+fn centroid<const N: usize>(shares: [V3; N]) -> V3 {
     let mut c = [0.0; 3];
-    for p in pts {
+    for s in shares {
         for a in 0..3 {
-            c[a] += (p[a] - origin[a]) / N as f64;
+            c[a] += s[a];
         }
     }
     c
+}
+
+#[inline(always)]
+fn centroid_from<const N: usize>(origin: V3, pts: &[V3; N]) -> V3 {
+    centroid(pts.map(|p| share(origin, p, N)))
 }
 
 impl Faces {
@@ -326,12 +338,13 @@ impl Faces {
     };
 
     #[inline(always)]
-    fn add_quad(&mut self, origin: V3, q: &[V3; 4], face: &QuadFace) {
+    /// Take in a quadrilateral face with the given centroid (relative to the solid's origin).
+    fn add_quad(&mut self, centroid: V3, face: &QuadFace) {
         self.warp_cos = nan_min(self.warp_cos, face.warp_cos);
         self.skew_sin = nan_max(self.skew_sin, face.skew);
         self.verdict_skew = nan_max(self.verdict_skew, face.skew);
         self.twice_area2_max = self.twice_area2_max.max(norm2(face.twice_area));
-        self.six_volume += dot(centroid_from(origin, q), face.twice_area);
+        self.six_volume += dot(centroid, face.twice_area);
         for l2 in face.edge_len2 {
             self.len2_min = self.len2_min.min(l2);
             self.len2_max = self.len2_max.max(l2);
@@ -359,7 +372,7 @@ fn faces<const N: usize>(p: &[V3; N], quads: &[[usize; 4]], tris: &[[usize; 3]])
     };
     for quad in quads {
         let q = quad.map(|i| p[i]);
-        f.add_quad(p[0], &q, &verdict::quad_face(&q));
+        f.add_quad(centroid_from(p[0], &q), &verdict::quad_face(&q));
     }
     for tri in tris {
         f.add_tri(p[0], &tri.map(|i| p[i]));
@@ -371,13 +384,15 @@ fn hex(p: &[V3; 8]) -> ElementQuality {
     let corners = HexCorners::new(p);
     let v = verdict::hex(p, &corners);
     let mut f = Faces::NONE;
-    let quad = |[a, b, c, d]: [usize; 4]| [p[a], p[b], p[c], p[d]];
-    f.add_quad(p[0], &quad(HEX_QUADS[0]), &corners.face::<0>());
-    f.add_quad(p[0], &quad(HEX_QUADS[1]), &corners.face::<1>());
-    f.add_quad(p[0], &quad(HEX_QUADS[2]), &corners.face::<2>());
-    f.add_quad(p[0], &quad(HEX_QUADS[3]), &corners.face::<3>());
-    f.add_quad(p[0], &quad(HEX_QUADS[4]), &corners.face::<4>());
-    f.add_quad(p[0], &quad(HEX_QUADS[5]), &corners.face::<5>());
+    // Each node's share of a face centroid, once for the three faces through it.
+    let shares = p.map(|v| share(p[0], v, 4));
+    let at = |[a, b, c, d]: [usize; 4]| centroid([shares[a], shares[b], shares[c], shares[d]]);
+    f.add_quad(at(HEX_QUADS[0]), &corners.face::<0>());
+    f.add_quad(at(HEX_QUADS[1]), &corners.face::<1>());
+    f.add_quad(at(HEX_QUADS[2]), &corners.face::<2>());
+    f.add_quad(at(HEX_QUADS[3]), &corners.face::<3>());
+    f.add_quad(at(HEX_QUADS[4]), &corners.face::<4>());
+    f.add_quad(at(HEX_QUADS[5]), &corners.face::<5>());
     let volume = f.six_volume / 6.0;
     ElementQuality {
         warpage_deg: deg_from_cos(f.warp_cos),
