@@ -579,6 +579,53 @@ mod tests {
     use super::*;
 
     #[test]
+    fn kind_counts_and_wave_speeds_index_by_kind_order() {
+        // `kind as usize` indexes arrays laid out in `ElementKind::ALL` order.
+        for (i, kind) in ElementKind::ALL.into_iter().enumerate() {
+            assert_eq!(kind as usize, i, "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn merged_stats_match_one_pass() {
+        // Lowest value wins, the lowest id on ties, whichever part an element is in.
+        let record = |id: u64, measure: f64| {
+            let mut quality =
+                element_quality(ElementKind::Beam2, &[[0.0; 3], [1.0, 0.0, 0.0]]).expect("corners");
+            quality.measure = measure;
+            ElementRecord {
+                id,
+                part: 1,
+                kind: ElementKind::Beam2,
+                quality,
+                time_step: 1.0,
+            }
+        };
+        let records = [
+            record(7, 2.0),
+            record(3, 1.0),
+            record(9, 1.0),
+            record(2, 5.0),
+            record(5, 5.0),
+        ];
+        let t = Thresholds::default();
+        let mut one = Accumulator::default();
+        let (mut a, mut b) = (Accumulator::default(), Accumulator::default());
+        for (i, r) in records.iter().enumerate() {
+            one.add(r, &t);
+            if i % 2 == 0 {
+                a.add(r, &t)
+            } else {
+                b.add(r, &t)
+            }
+        }
+        let mut merged = Accumulator::default();
+        merged.merge(&b);
+        merged.merge(&a);
+        assert_eq!(merged.finish(), one.finish());
+    }
+
+    #[test]
     fn values_follow_metric_order() {
         let quality = element_quality(
             ElementKind::Quad4,
