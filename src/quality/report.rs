@@ -410,10 +410,11 @@ impl Stat {
     fn add(&mut self, value: f64, id: u64) {
         self.count += 1;
         let (min, max) = (&mut self.min, &mut self.max);
-        if value < min.value || (value == min.value && id < min.element) {
+        // Most values are neither: one comparison each then.
+        if value <= min.value && (value < min.value || id < min.element) {
             *min = Extreme { value, element: id };
         }
-        if value > max.value || (value == max.value && id < max.element) {
+        if value >= max.value && (value > max.value || id < max.element) {
             *max = Extreme { value, element: id };
         }
     }
@@ -505,40 +506,40 @@ impl Accumulator {
 
 /// Fill every metric's histogram in one pass over the elements.
 fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usize) {
-    const N: usize = Metric::ALL.len();
-    // Each metric's low end and bins per unit (0 for a constant metric: every value in bin 0),
-    // None without values.
-    let mut ranges: [Option<(f64, f64)>; N] = [None; N];
-    for (range, s) in ranges.iter_mut().zip(metrics.iter()) {
-        *range = s.min.zip(s.max).map(|(lo, hi)| {
-            let (lo, hi) = (lo.value, hi.value);
-            (
-                lo,
-                if hi > lo {
-                    bins as f64 / (hi - lo)
-                } else {
-                    0.0
-                },
-            )
-        });
-    }
-    // Bin `b` of the metric `m` at `m * bins + b`.
-    let mut counts = vec![0usize; N * bins];
+    // The metrics with values: index, low end and bins per unit (0 for a constant metric: every
+    // value in bin 0), and where its bins start in `counts`.
+    let ranges: Vec<(usize, f64, f64)> = metrics
+        .iter()
+        .enumerate()
+        .filter_map(|(m, s)| {
+            let (lo, hi) = (s.min?.value, s.max?.value);
+            let scale = if hi > lo {
+                bins as f64 / (hi - lo)
+            } else {
+                0.0
+            };
+            Some((m, lo, scale))
+        })
+        .collect();
+    let mut counts = vec![0usize; ranges.len() * bins];
     let last = bins as i64 - 1;
     for r in elements.iter().filter(|r| !r.quality.degenerate) {
-        for (m, (v, range)) in r.values().into_iter().zip(ranges).enumerate() {
-            if let (Some((lo, scale)), true) = (range, v.is_finite()) {
+        let values = r.values();
+        for (&(m, lo, scale), counts) in ranges.iter().zip(counts.chunks_exact_mut(bins)) {
+            let v = values.get(m).copied().unwrap_or(f64::NAN);
+            if v.is_finite() {
                 // Saturating: NaN (0 x inf) to bin 0, beyond the top to the last bin.
                 let bin = (((v - lo) * scale) as i64).clamp(0, last) as usize;
-                if let Some(slot) = counts.get_mut(m * bins + bin) {
+                if let Some(slot) = counts.get_mut(bin) {
                     *slot += 1;
                 }
             }
         }
     }
-    for ((s, range), counts) in metrics.iter_mut().zip(ranges).zip(counts.chunks(bins)) {
-        s.histogram = match (range, s.max) {
-            (Some((lo, _)), Some(max)) => Some(Histogram {
+    let mut ranges = ranges.iter().zip(counts.chunks_exact(bins)).peekable();
+    for (m, s) in metrics.iter_mut().enumerate() {
+        s.histogram = match (ranges.next_if(|((i, _, _), _)| *i == m), s.max) {
+            (Some((&(_, lo, _), counts)), Some(max)) => Some(Histogram {
                 lo,
                 hi: max.value,
                 counts: counts.to_vec(),
