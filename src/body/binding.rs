@@ -72,6 +72,8 @@ fn centroid(p: &[V3]) -> Option<V3> {
     Some(scale(c, 1.0 / p.len() as f64))
 }
 
+// Gaussian elimination reads clearest with row and column indices.
+#[allow(clippy::needless_range_loop)]
 /// Least-squares sphere through points (centre, radius): |p|^2 = 2 c.p + k, solved in a frame at
 /// the points' centroid. `None` for fewer than 4 points or a singular (coplanar) set.
 pub fn fit_sphere(p: &[V3]) -> Option<(V3, f64)> {

@@ -615,13 +615,14 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                     })
                 })
         };
-        let mut chosen = Vec::new();
-        for c in 0..occ.len() {
-            if occ[c] && bone.shape.contains(d.cell_centre(c)) && interior(c) && free(c, &cell_bone)
-            {
-                chosen.push(c);
-            }
-        }
+        let mut chosen: Vec<usize> = (0..occ.len())
+            .filter(|&c| {
+                occ[c]
+                    && bone.shape.contains(d.cell_centre(c))
+                    && interior(c)
+                    && free(c, &cell_bone)
+            })
+            .collect();
         let face_interior = |c: usize| -> bool {
             occ[c]
                 && [
@@ -668,23 +669,6 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
             return Err(BodyError::NoRoomForBone {
                 bone: bone.title.clone(),
             });
-        }
-        if std::env::var_os("REPOSE_BODY_DEBUG").is_some() {
-            eprintln!("bone {} cells {}", bone.title, chosen.len());
-            if bone.title == "trunk_skeleton" {
-                for c in 0..occ.len() {
-                    let p = d.cell_centre(c);
-                    if (p[0] + 7.0).abs() < 1.0 && p[1].abs() < 1.0 && (p[2] - 1169.0).abs() < 1.0 {
-                        eprintln!(
-                            "cell {p:?} occ {} interior {} contains {} free {}",
-                            occ[c],
-                            interior(c),
-                            bone.shape.contains(p),
-                            free(c, &cell_bone)
-                        );
-                    }
-                }
-            }
         }
         for c in chosen {
             cell_bone[c] = bi as u16;

@@ -363,30 +363,7 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
     }
 
     fill_cavities(d, &mut occ);
-    let dbg = std::env::var_os("REPOSE_BODY_DEBUG").is_some();
-    if dbg {
-        eprintln!(
-            "deep nodes {} cells {}",
-            deep.iter().filter(|&&x| x).count(),
-            occ.iter().filter(|&&x| x).count()
-        );
-    }
     largest_component(d, &mut occ);
-    let low = |occ: &[bool]| {
-        (0..occ.len())
-            .filter(|&c| occ[c] && d.cell_centre(c)[2] < 84.0)
-            .count()
-    };
-    if dbg {
-        let lowdeep = (0..deep.len())
-            .filter(|&q| deep[q] && (q / ((nx + 1) * (ny + 1))) < 6)
-            .count();
-        eprintln!(
-            "largest {} low {} lowdeep {lowdeep}",
-            occ.iter().filter(|&&x| x).count(),
-            low(&occ)
-        );
-    }
     for _round in 0..30 {
         let removed = remove_thin(d, &mut occ);
         let mut filled = fill_non_manifold(d, &mut occ);
@@ -397,9 +374,6 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
                 occ[m] = true;
                 filled += 1;
             }
-        }
-        if dbg {
-            eprintln!("removed {removed} filled {filled} low {}", low(&occ));
         }
         if removed == 0 && filled == 0 {
             break;

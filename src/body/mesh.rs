@@ -222,40 +222,7 @@ fn try_move(m: &mut HexMesh, adj: &Adjacency, v: usize, p: V3, old_q: (f64, f64)
     }
 }
 
-fn stats(m: &HexMesh, label: &str) {
-    if std::env::var_os("REPOSE_BODY_DEBUG").is_none() {
-        return;
-    }
-    let mut inv = 0;
-    let mut low = 0;
-    let mut min = f64::INFINITY;
-    let mut pillow_bad = 0;
-    for (h, hex) in m.hexes.iter().enumerate() {
-        let q = hex_scaled_jacobian(&hex.map(|v| m.pos[v as usize]));
-        if q <= 0.0 {
-            inv += 1;
-            if m.hex_cell[h] == u32::MAX {
-                pillow_bad += 1;
-            }
-        }
-        if q < 0.2 {
-            low += 1;
-        }
-        min = min.min(q);
-    }
-    eprintln!("{label}: inverted {inv} (pillow {pillow_bad}) below 0.2 {low} min {min:.3}");
-    if label == "final" {
-        for hex in &m.hexes {
-            let p = hex.map(|v| m.pos[v as usize]);
-            if hex_scaled_jacobian(&p) < 0.2 {
-                eprintln!("  bad at {:.0?}", p[0]);
-            }
-        }
-    }
-}
-
 pub fn improve(m: &mut HexMesh, d: &Domain) {
-    stats(m, "projected");
     let adj = adjacency(m);
     let h = d.h;
     let min_edge = 0.15 * h;
@@ -303,9 +270,8 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
             try_move(m, &adj, v, c, q, min_edge);
         }
     }
-    stats(m, "smoothed");
     // Local optimisation of the nodes of poor hexes: pattern search.
-    for round in 0..16 {
+    for round in 0..24 {
         let mut bad: Vec<(f64, usize)> = Vec::new();
         let mut mark = vec![false; n];
         for (hi, hex) in m.hexes.iter().enumerate() {
@@ -325,13 +291,16 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
         }
         bad.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(_, v) in &bad {
-            // Later rounds let outer nodes leave the surface further (up to 0.4 h) to untangle.
-            let slack = if round < 8 { 0.2 } else { 0.4 };
+            // Later rounds let outer nodes leave the surface further (up to 0.75 h) to untangle
+            // creases.
+            let slack = match round {
+                0..8 => 0.2,
+                8..16 => 0.4,
+                _ => 0.75,
+            };
             optimise_node(m, &adj, d, v, min_edge, slack);
         }
-        stats(m, "optimised");
     }
-    stats(m, "final");
 }
 
 fn optimise_node(

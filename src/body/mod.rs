@@ -96,59 +96,6 @@ pub fn build_from(source: &Source, h: f64) -> Result<Body, BodyError> {
     let joints = bones::Joints::new(source)?;
     let domain = grid::Domain::new(source, &joints, h);
     let core = grid::core(&domain)?;
-    if std::env::var_os("REPOSE_BODY_DEBUG").is_some() {
-        let occ = core.occupied.iter().filter(|&&o| o).count();
-        eprintln!(
-            "grid {:?} origin {:?} core cells {occ}",
-            domain.n, domain.origin
-        );
-        let a = joints.left.ankle;
-        for q in [
-            [120.0, 0.0, 1500.0],
-            [120.0, 20.0, 1520.0],
-            [100.0, 30.0, 1480.0],
-            [130.0, 10.0, 1560.0],
-        ] {
-            eprintln!(
-                "face {q:?} inside {} sd {:.1} fill {:.1}",
-                domain.skin.inside(q),
-                domain.sd(q),
-                domain.mitten_sd(q)
-            );
-        }
-        let face = (0..core.occupied.len())
-            .filter(|&c| {
-                let p = domain.cell_centre(c);
-                core.occupied[c] && p[0] > 90.0 && p[2] > 1450.0 && p[2] < 1600.0
-            })
-            .count();
-        eprintln!("face cells {face}");
-        eprintln!("toe {:?} mittens {:?}", joints.left.toe_tip, domain.mittens);
-        eprintln!(
-            "inside {} sd {} zc {:?}",
-            domain.skin.inside(a),
-            domain.sd(a),
-            domain.skin.z_crossings(a[0], a[1])
-        );
-        let f = [a[0] + 40.0, a[1], 30.0];
-        eprintln!(
-            "foot inside {} sd {} zc {:?}",
-            domain.skin.inside(f),
-            domain.sd(f),
-            domain.skin.z_crossings(f[0], f[1])
-        );
-        eprintln!(
-            "ankle {a:?} knee {:?} hip {:?}",
-            joints.left.knee, joints.left.hip
-        );
-        for k in 0..domain.n[2] {
-            let row: usize = (0..domain.n[0] * domain.n[1])
-                .filter(|&q| core.occupied[k * domain.n[0] * domain.n[1] + q])
-                .count();
-            eprint!("{row} ");
-        }
-        eprintln!();
-    }
     let placed = bones::place(&core, &joints, &domain)?;
     let mut hexmesh = mesh::assemble(&core, &domain, &placed);
     mesh::improve(&mut hexmesh, &domain);

@@ -12,6 +12,9 @@ use std::collections::{BTreeMap, HashMap};
 use super::geom::{mirror_y, V3};
 use super::BodyError;
 
+/// Named points (rig bone heads or tails), project frame.
+pub type PointMap = BTreeMap<String, V3>;
+
 /// The skin: a closed triangle surface, project frame.
 #[derive(Clone, Debug)]
 pub struct Skin {
@@ -98,7 +101,7 @@ pub fn parse_obj(bytes: &[u8]) -> Result<Skin, BodyError> {
 }
 
 /// Parse the rig: for every bone, `head.default_position` and `tail.default_position`.
-pub fn parse_rig(bytes: &[u8]) -> Result<(BTreeMap<String, V3>, BTreeMap<String, V3>), BodyError> {
+pub fn parse_rig(bytes: &[u8]) -> Result<(PointMap, PointMap), BodyError> {
     let v: serde_json::Value =
         serde_json::from_slice(bytes).map_err(|e| BodyError::Rig(e.to_string()))?;
     let bones = v
