@@ -271,7 +271,7 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
         }
     }
     // Local optimisation of the nodes of poor hexes: pattern search.
-    for round in 0..24 {
+    for round in 0..28 {
         let mut bad: Vec<(f64, usize)> = Vec::new();
         let mut mark = vec![false; n];
         for (hi, hex) in m.hexes.iter().enumerate() {
@@ -296,9 +296,80 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
             let slack = match round {
                 0..8 => 0.2,
                 8..16 => 0.4,
-                _ => 0.75,
+                16..20 => 0.75,
+                _ => 1.5,
             };
             optimise_node(m, &adj, d, v, min_edge, slack);
+        }
+        if round >= 8 {
+            for hi in 0..m.hexes.len() {
+                if hex_scaled_jacobian(&hex_points(m, hi as u32)) < 0.2 {
+                    optimise_face(m, &adj, hi, min_edge, 4);
+                    optimise_face(m, &adj, hi, min_edge, 0);
+                }
+            }
+        }
+    }
+}
+
+/// Pattern search moving four nodes of hex `hi` (its top face, `first` = 4, or bottom, 0) together (a crease fix where no
+/// single node move helps).
+fn normalize3(v: V3) -> V3 {
+    super::geom::normalize(v)
+}
+
+fn optimise_face(m: &mut HexMesh, adj: &Adjacency, hi: usize, min_edge: f64, first: usize) {
+    let outer: Vec<usize> = m.hexes[hi][first..first + 4]
+        .iter()
+        .map(|&v| v as usize)
+        .collect();
+    if outer.iter().any(|&v| m.frozen[v]) {
+        return;
+    }
+    let quality = |m: &HexMesh| {
+        outer
+            .iter()
+            .map(|&v| node_quality(m, adj, v, min_edge))
+            .fold((f64::INFINITY, 0.0), |a, q| (a.0.min(q.0), a.1 + q.1))
+    };
+    let size = dist(m.pos[outer[0]], m.pos[outer[2]]).max(1e-9);
+    let mut step = 0.3 * size;
+    let mut q = quality(m);
+    let mut tries = 0;
+    while step > 0.005 * size && tries < 100 {
+        tries += 1;
+        let base: Vec<V3> = outer.iter().map(|&v| m.pos[v]).collect();
+        let mut best: Option<((f64, f64), V3)> = None;
+        for c in 0..26 {
+            let dir = normalize3([
+                (c % 3) as f64 - 1.0,
+                ((c / 3) % 3) as f64 - 1.0,
+                (c / 9) as f64 - 1.0,
+            ]);
+            if c == 13 {
+                continue;
+            }
+            for (k, &v) in outer.iter().enumerate() {
+                m.pos[v] = add(base[k], scale(dir, step));
+            }
+            let qn = quality(m);
+            if better(qn, q) && best.is_none_or(|(bq, _)| better(qn, bq)) {
+                best = Some((qn, dir));
+            }
+        }
+        match best {
+            Some((qn, dir)) => {
+                for (k, &v) in outer.iter().enumerate() {
+                    m.pos[v] = add(base[k], scale(dir, step));
+                }
+                q = qn;
+            }
+            None => {
+                for (k, &v) in outer.iter().enumerate() {
+                    m.pos[v] = base[k];
+                }
+                step *= 0.5;
+            }
         }
     }
 }

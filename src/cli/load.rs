@@ -193,6 +193,38 @@ struct Info<'a> {
     files: Vec<String>,
     warnings: &'a [Warning],
     findings: repose::model::ValidationReport,
+    /// The binding carried in an FE-glTF file or found beside a deck (`model.binding.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    binding: Option<BindingSummary>,
+}
+
+#[derive(serde::Serialize)]
+struct BindingSummary {
+    segments: Vec<String>,
+    landmarks: Vec<String>,
+}
+
+/// Segment and landmark names of the binding inside `path` (FE-glTF) or beside it (a deck's
+/// `NAME.binding.json`).
+fn binding_summary(path: &Path) -> Option<BindingSummary> {
+    let value: serde_json::Value = match file_kind(path).ok()? {
+        FileKind::Glb => repose::io::fegltf::read_binding(&std::fs::read(path).ok()?).ok()??,
+        FileKind::Keyword => {
+            serde_json::from_slice(&std::fs::read(path.with_extension("binding.json")).ok()?)
+                .ok()?
+        }
+    };
+    let names = |key: &str| -> Vec<String> {
+        value
+            .get(key)
+            .and_then(|v| v.as_object())
+            .map(|o| o.keys().cloned().collect())
+            .unwrap_or_default()
+    };
+    Some(BindingSummary {
+        segments: names("segments"),
+        landmarks: names("landmarks"),
+    })
 }
 
 pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
@@ -225,6 +257,7 @@ pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
             .unwrap_or_default(),
         warnings: &loaded.warnings,
         findings: m.validate(),
+        binding: binding_summary(path),
     };
     if json {
         println!("{}", serde_json::to_string_pretty(&info)?);
@@ -276,6 +309,18 @@ pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
             lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]
         ),
         None => println!("  bounding box  none (no nodes)"),
+    }
+    if let Some(b) = &info.binding {
+        println!(
+            "  binding    {} segments: {}",
+            b.segments.len(),
+            b.segments.join(", ")
+        );
+        println!(
+            "             {} landmarks: {}",
+            b.landmarks.len(),
+            b.landmarks.join(", ")
+        );
     }
     for w in info.warnings {
         println!("  warning    {}:{}: {}", w.file, w.line, w.message);
