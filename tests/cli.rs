@@ -175,3 +175,52 @@ fn bad_input_gives_one_clear_message_and_a_nonzero_exit() {
     assert!(!o.status.success());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `repose body -o OUT.k` writes the deck and its binding beside it; the binding names the
+/// segments and landmarks of docs/binding.md. Needs the Anny data (see tests/body.rs), fetched by
+/// scripts/fetch-anny.sh when missing; fails without it.
+#[test]
+fn body_writes_a_deck_and_its_binding() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let cache = std::env::var_os("REPOSE_CACHE")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|x| PathBuf::from(x).join("repose")))
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/repose")))
+        .expect("cache folder")
+        .join("anny-0.6.2");
+    if !cache.join("anny/data/topology/notoes.obj").is_file() {
+        let ok = Command::new("bash")
+            .arg(root.join("scripts/fetch-anny.sh"))
+            .status()
+            .expect("run scripts/fetch-anny.sh")
+            .success();
+        assert!(ok, "scripts/fetch-anny.sh failed: the Anny data is needed");
+    }
+    let dir = std::env::temp_dir().join(format!("repose-cli-body-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let deck = dir.join("body.k");
+    let out = repose(&[
+        "body",
+        "--level",
+        "coarse",
+        "--anny",
+        cache.to_str().expect("utf-8 path"),
+        "-o",
+        deck.to_str().expect("utf-8 path"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let binding: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("body.binding.json")).expect("binding"))
+            .expect("binding JSON");
+    assert_eq!(binding["version"], 1);
+    assert!(binding["segments"]["femur_l"]["parts"].is_array());
+    assert!(binding["landmarks"]["femoral_head_r"]["sphere"].is_array());
+    let info = repose(&["info", deck.to_str().expect("utf-8 path")]);
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(text.contains("61 landmarks"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

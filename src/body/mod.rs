@@ -60,7 +60,7 @@ impl Level {
         match self {
             Level::Coarse => 14.0,
             Level::Standard => 8.0,
-            Level::Fine => 4.4,
+            Level::Fine => 3.9,
         }
     }
 

@@ -7,7 +7,6 @@ use repose::body::{self, Level};
 
 const OBJ: &str = "anny/data/topology/notoes.obj";
 const RIG: &str = "anny/data/mpfb2/rigs/standard/rig.default.json";
-const WHEEL: &str = "anny-0.6.2-py3-none-any.whl";
 
 /// The cache folder that `scripts/fetch-anny.sh` fills.
 pub fn default_cache() -> Option<PathBuf> {
@@ -20,15 +19,30 @@ pub fn default_cache() -> Option<PathBuf> {
     Some(base.join("repose").join("anny-0.6.2"))
 }
 
-/// Read a member of the wheel (a zip file) without unpacking it: stored or deflated entries.
+/// Read a member of the wheel (a zip file) through Python's zipfile (the wheel is a Python
+/// package; its set-up needs Python anyway).
 fn from_wheel(wheel: &Path, name: &str) -> Result<Vec<u8>> {
-    let bytes = std::fs::read(wheel).with_context(|| format!("cannot read {}", wheel.display()))?;
-    let _ = (bytes, name);
-    bail!(
-        "{}: reading the wheel directly is not supported; unpack it with scripts/fetch-anny.sh (ANNY_WHEEL={} scripts/fetch-anny.sh)",
-        wheel.display(),
-        wheel.display()
-    )
+    let out = std::process::Command::new("python3")
+        .arg("-c")
+        .arg("import sys, zipfile; sys.stdout.buffer.write(zipfile.ZipFile(sys.argv[1]).read(sys.argv[2]))")
+        .arg(wheel)
+        .arg(name)
+        .output()
+        .with_context(|| {
+            format!(
+                "reading {} needs python3; or unpack it with ANNY_WHEEL={} scripts/fetch-anny.sh",
+                wheel.display(),
+                wheel.display()
+            )
+        })?;
+    if !out.status.success() {
+        bail!(
+            "{}: cannot read {name}: {}",
+            wheel.display(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    Ok(out.stdout)
 }
 
 /// The skin OBJ and rig JSON bytes from a folder (the cache, or an unpacked wheel).
@@ -54,7 +68,6 @@ fn read_source(anny: Option<&Path>) -> Result<(Vec<u8>, Vec<u8>)> {
             dir.display()
         );
     }
-    let _ = WHEEL;
     Ok((
         std::fs::read(&obj_path).with_context(|| format!("cannot read {}", obj_path.display()))?,
         std::fs::read(&rig_path).with_context(|| format!("cannot read {}", rig_path.display()))?,

@@ -51,7 +51,8 @@ enum Command {
         /// Mesh resolution: coarse (~30k nodes), standard (~150k), fine (~1M).
         #[arg(long, default_value = "standard")]
         level: String,
-        /// The Anny data: a folder holding anny/data/... (default: the cache of scripts/fetch-anny.sh).
+        /// The Anny data: a folder holding anny/data/... or the anny-0.6.2 wheel (default: the cache of
+        /// scripts/fetch-anny.sh).
         #[arg(long)]
         anny: Option<PathBuf>,
         /// Output: .glb (binding inside) or .k (binding beside it as OUT.binding.json).
