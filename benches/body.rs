@@ -55,6 +55,55 @@ fn main() {
             r.min_scaled_jacobian, r.p05_scaled_jacobian, r.median_scaled_jacobian, r.min_edge_mm,
             r.max_edge_ratio, r.min_time_step_ms, r.skin_to_mesh_mm, r.mesh_to_skin_mm, s
         );
+        // Landmarks: inside or on a hex of a bone part (bone hexes are grid cubes), and mirrored.
+        let pos: std::collections::HashMap<u64, [f64; 3]> =
+            b.model.nodes.iter().map(|n| (n.id, n.pos)).collect();
+        let bone_parts: std::collections::HashSet<u64> = b
+            .model
+            .parts
+            .iter()
+            .filter(|p| p.kind == repose::model::PartKind::Bone)
+            .map(|p| p.id)
+            .collect();
+        let boxes: Vec<([f64; 3], [f64; 3])> = b
+            .model
+            .elements
+            .iter()
+            .filter(|e| bone_parts.contains(&e.part))
+            .map(|e| {
+                let mut lo = [f64::INFINITY; 3];
+                let mut hi = [f64::NEG_INFINITY; 3];
+                for id in e.node_ids() {
+                    let p = pos[id];
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(p[a]);
+                        hi[a] = hi[a].max(p[a]);
+                    }
+                }
+                (lo, hi)
+            })
+            .collect();
+        let lm = b.binding.evaluate(&b.model);
+        let inside = lm
+            .values()
+            .filter(|p| {
+                boxes
+                    .iter()
+                    .any(|(lo, hi)| (0..3).all(|a| p[a] >= lo[a] - 1e-9 && p[a] <= hi[a] + 1e-9))
+            })
+            .count();
+        let mirror = lm
+            .iter()
+            .filter_map(|(n, p)| {
+                let q = lm.get(&format!("{}_r", n.strip_suffix("_l")?))?;
+                Some(((p[0] - q[0]).powi(2) + (p[1] + q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+            })
+            .fold(0.0f64, f64::max);
+        eprintln!(
+            "{}: {} landmarks, {inside} inside or on a bone, largest left-right mirror error {mirror:.2e} mm",
+            level.name(),
+            lm.len()
+        );
         eprintln!(
             "{}: worst solid at {:.0?}, farthest skin vertex at {:.0?}",
             level.name(),
