@@ -615,11 +615,30 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                     })
                 })
         };
+        // Below 10 mm grids, forearm and hand bones only need flesh on their faces: the forearm
+        // and the mitten are too thin for a full cell of flesh all round. (At coarser grids this
+        // leaves no room for the radius beside the ulna; they take one cell each there.)
+        let thin = d.h < 10.0
+            && ["ulna", "radius", "hand"]
+                .iter()
+                .any(|t| bone.segment.starts_with(t));
+        let face6 = |c: usize| -> bool {
+            [
+                [1, 0, 0],
+                [-1, 0, 0],
+                [0, 1, 0],
+                [0, -1, 0],
+                [0, 0, 1],
+                [0, 0, -1],
+            ]
+            .iter()
+            .all(|&dd| d.neighbour(c, dd).is_some_and(|n| occ[n]))
+        };
         let mut chosen: Vec<usize> = (0..occ.len())
             .filter(|&c| {
                 occ[c]
                     && bone.shape.contains(d.cell_centre(c))
-                    && interior(c)
+                    && (interior(c) || (thin && face6(c)))
                     && free(c, &cell_bone)
             })
             .collect();
