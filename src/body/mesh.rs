@@ -510,9 +510,15 @@ pub fn to_model(m: &HexMesh, placed: &Placed) -> FeModel {
         part(SKIN_PART, "skin", PartKind::Skin, 2, 2),
     ];
     for (b, bone) in placed.bones.iter().enumerate() {
+        // Titles a deck reader recognises as bone (it guesses part kinds from titles).
+        let title = if PartKind::guess(&bone.title, None) == PartKind::Bone {
+            bone.title.clone()
+        } else {
+            format!("{} bone", bone.title)
+        };
         parts.push(part(
             FIRST_BONE_PART + b as u64,
-            &bone.title,
+            &title,
             PartKind::Bone,
             1,
             3,
