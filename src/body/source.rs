@@ -245,3 +245,56 @@ pub fn load(obj: &[u8], rig: &[u8]) -> Result<Source, BodyError> {
     }
     Ok(Source { skin, heads, tails })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn obj_faces_are_fanned_and_indices_checked() {
+        let s =
+            parse_obj(b"# c\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3 4/4\nf -4 -3 -2\n")
+                .expect("parses");
+        assert_eq!(s.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 1, 2]]);
+        assert!(matches!(
+            parse_obj(b"v 0 0 0\nf 1 2 3\n"),
+            Err(BodyError::Obj { line: 2, .. })
+        ));
+        assert!(matches!(
+            parse_obj(b"v 0 0 nan\n"),
+            Err(BodyError::Obj { line: 1, .. })
+        ));
+        assert!(matches!(
+            parse_obj(b"v 0 0 0\n"),
+            Err(BodyError::Obj { line: 0, .. })
+        ));
+        assert!(parse_obj(&[0xff, 0xfe]).is_err());
+    }
+
+    #[test]
+    fn rig_heads_and_tails_map_to_the_project_frame() {
+        let rig = br#"{"a.L": {"head": {"default_position": [0.1, -0.2, 0.3]},
+                        "tail": {"default_position": [0.1, -0.2, "x"]}}}"#;
+        let (heads, tails) = parse_rig(rig).expect("parses");
+        let h = heads["a.L"];
+        assert!(
+            (h[0] - 200.0).abs() < 1e-9
+                && (h[1] - 100.0).abs() < 1e-9
+                && (h[2] - 300.0).abs() < 1e-9
+        );
+        assert!(tails.is_empty());
+        assert!(matches!(parse_rig(b"[1]"), Err(BodyError::Rig(_))));
+        assert!(matches!(parse_rig(b"{"), Err(BodyError::Rig(_))));
+    }
+
+    #[test]
+    fn symmetrised_points_are_exact_mirrors() {
+        let mut m = PointMap::new();
+        m.insert("x.L".into(), [1.0, 10.0, 2.0]);
+        m.insert("x.R".into(), [1.2, -10.4, 2.0]);
+        m.insert("mid".into(), [0.0, 0.3, 5.0]);
+        symmetrise_points(&mut m);
+        assert_eq!(m["x.R"], mirror_y(m["x.L"]));
+        assert_eq!(m["mid"][1], 0.0);
+    }
+}
