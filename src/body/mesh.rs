@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use super::bones::{Placed, FLESH};
 use super::geom::{add, dist, scale, sub, V3};
 use super::grid::{Core, Domain};
-use super::quality::{hex_scaled_jacobian, HEX_EDGES};
+use super::quality::{hex_scaled_jacobian, hex_tangle, HEX_EDGES};
 use crate::model::{
     Element, ElementKind, FeModel, Material, Node, Part, PartKind, Section, SectionKind,
 };
@@ -301,12 +301,99 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
             };
             optimise_node(m, &adj, d, v, min_edge, slack);
         }
+        if round >= 12 {
+            untangle(m, &adj, d, min_edge, 0.0);
+        }
+        if round >= 20 {
+            untangle(m, &adj, d, min_edge, 0.3);
+        }
         if round >= 8 {
             for hi in 0..m.hexes.len() {
                 if hex_scaled_jacobian(&hex_points(m, hi as u32)) < 0.2 {
                     optimise_face(m, &adj, hi, min_edge, 4);
                     optimise_face(m, &adj, hi, min_edge, 0);
                 }
+            }
+        }
+    }
+}
+
+/// Untangling: for every node of an inverted hex, pattern search on the sum of the negative
+/// normalised Jacobians of its hexes, keeping every other hex at the node at or above 0.05 (or its
+/// current quality, if lower) and the edge barrier.
+fn untangle(m: &mut HexMesh, adj: &Adjacency, d: &Domain, min_edge: f64, target: f64) {
+    let mut nodes: Vec<usize> = Vec::new();
+    for (hi, hex) in m.hexes.iter().enumerate() {
+        if hex_scaled_jacobian(&hex_points(m, hi as u32)) <= target.min(0.2) {
+            nodes.extend(hex.iter().map(|&v| v as usize).filter(|&v| !m.frozen[v]));
+        }
+    }
+    nodes.sort_unstable();
+    nodes.dedup();
+    let score = |m: &HexMesh, v: usize| -> Option<f64> {
+        let mut t = 0.0;
+        for &h in &adj.node_hexes[v] {
+            let p = hex_points(m, h);
+            let hex = &m.hexes[h as usize];
+            for e in HEX_EDGES {
+                if (hex[e[0]] as usize == v || hex[e[1]] as usize == v)
+                    && dist(p[e[0]], p[e[1]]) < min_edge
+                {
+                    return None;
+                }
+            }
+            t += hex_tangle(&p, target);
+        }
+        Some(t)
+    };
+    // Hexes at the node that are fine stay at or above this (or their current quality).
+    let fine = target.max(0.05);
+    let floor = |m: &HexMesh, v: usize| -> f64 {
+        adj.node_hexes[v]
+            .iter()
+            .map(|&h| hex_scaled_jacobian(&hex_points(m, h)))
+            .filter(|&q| q > target.min(0.2))
+            .fold(f64::INFINITY, f64::min)
+            .min(fine)
+    };
+    for v in nodes {
+        let Some(mut best) = score(m, v) else {
+            continue;
+        };
+        let keep = floor(m, v);
+        let mut step = 0.3 * d.h;
+        let mut tries = 0;
+        while step > 0.005 * d.h && tries < 120 && best < 0.0 {
+            tries += 1;
+            let base = m.pos[v];
+            let mut found: Option<(f64, V3)> = None;
+            for c in 0..27 {
+                if c == 13 {
+                    continue;
+                }
+                let dir = super::geom::normalize([
+                    (c % 3) as f64 - 1.0,
+                    ((c / 3) % 3) as f64 - 1.0,
+                    (c / 9) as f64 - 1.0,
+                ]);
+                m.pos[v] = add(base, scale(dir, step));
+                if let Some(t) = score(m, v) {
+                    let ok = adj.node_hexes[v].iter().all(|&h| {
+                        let q = hex_scaled_jacobian(&hex_points(m, h));
+                        q <= target.min(0.2) || q >= keep
+                    });
+                    if ok && t > best && found.is_none_or(|(ft, _)| t > ft) {
+                        found = Some((t, m.pos[v]));
+                    }
+                }
+            }
+            m.pos[v] = base;
+            match found {
+                Some((t, p)) => {
+                    m.pos[v] = p;
+                    best = t;
+                }
+                None => step *= 0.5,
             }
         }
     }

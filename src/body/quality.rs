@@ -69,6 +69,22 @@ pub fn hex_scaled_jacobian(p: &[V3; 8]) -> f64 {
     min.min(j)
 }
 
+/// Untangling measure: the sum over the eight corners and the centre of min(0, normalised
+/// Jacobian - `target`) (0 for a hex whose corners all reach `target`, negative otherwise).
+pub fn hex_tangle(p: &[V3; 8], target: f64) -> f64 {
+    let mut sum = 0.0;
+    for c in CORNERS {
+        let o = p[c[0]];
+        let a = sub(p[c[1]], o);
+        let b = sub(p[c[2]], o);
+        let e = sub(p[c[3]], o);
+        let l = norm(a) * norm(b) * norm(e);
+        let j = if l > 0.0 { det3(a, b, e) / l } else { -1.0 };
+        sum += (j - target).min(0.0);
+    }
+    sum + (hex_scaled_jacobian(p) - target).min(0.0)
+}
+
 pub fn hex_min_edge(p: &[V3; 8]) -> f64 {
     HEX_EDGES
         .iter()
