@@ -347,7 +347,7 @@ fn untangle(m: &mut HexMesh, adj: &Adjacency, d: &Domain, min_edge: f64, target:
         Some(t)
     };
     // Hexes at the node that are fine stay at or above this (or their current quality).
-    let fine = target.max(0.05);
+    let fine = target.max(0.02);
     let floor = |m: &HexMesh, v: usize| -> f64 {
         adj.node_hexes[v]
             .iter()
