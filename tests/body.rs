@@ -55,6 +55,16 @@ fn coarse() -> &'static Body {
     })
 }
 
+/// The standard level, for the kinematic tests: at the coarse level the foot, talus and forearm
+/// bones are a cell or two thick, too few distinct landmark nodes to tell every motion apart.
+fn standard() -> &'static Body {
+    static BODY: OnceLock<Body> = OnceLock::new();
+    BODY.get_or_init(|| {
+        let (obj, rig) = source();
+        body::build(&obj, &rig, Level::Standard).expect("standard body")
+    })
+}
+
 fn positions(b: &Body) -> HashMap<u64, [f64; 3]> {
     b.model.nodes.iter().map(|n| (n.id, n.pos)).collect()
 }
@@ -507,4 +517,132 @@ fn deterministic_bytes_and_fegltf_round_trip_with_binding() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// The joints of `joints/` evaluated on the standard reference body: every motion moves the body and
+/// reads back from its landmarks within 0.1 deg; knee flexion moves exactly the right shank, foot
+/// and (coupled) patella; the positioner prepares and poses it with the bones exactly rigid.
+mod on_the_reference_body {
+    use super::*;
+    use repose::anatomy::Binding;
+    use repose::kinematics::{apply_rigid, read_back, Catalog, Posture, Skeleton};
+    use repose::smoothing::{Positioner, PrepareOptions};
+
+    fn setup() -> (Catalog, Binding, Skeleton) {
+        let b = standard();
+        let catalog = Catalog::builtin().expect("joints");
+        let binding = Binding::from_value(&b.binding.to_json()).expect("binding");
+        let skeleton = Skeleton::on_model(&catalog, &b.model, &binding)
+            .expect("the joints evaluate on the body");
+        (catalog, binding, skeleton)
+    }
+
+    #[test]
+    fn every_motion_reads_back_within_a_tenth_of_a_degree() {
+        let b = standard();
+        let (catalog, binding, skeleton) = setup();
+        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
+        let on = binding.landmark_segments(&b.model, &nodes);
+        let reference = binding.landmarks_on(&b.model).expect("landmarks");
+        let before = b.model.positions();
+        let free: Vec<String> = catalog
+            .motions()
+            .filter(|(_, m)| m.coupled.is_none())
+            .map(|(_, m)| m.id.clone())
+            .collect();
+        assert_eq!(free.len(), 30);
+        for id in &free {
+            let range = catalog.motion(id).and_then(|m| m.range_deg).expect("range");
+            for angle in [0.6 * range.positive, -0.6 * range.negative] {
+                if angle == 0.0 {
+                    continue;
+                }
+                let posture = Posture::new().with(id, angle);
+                let pose = skeleton.forward(&posture).expect("pose");
+                let mut posed = b.model.clone();
+                for (n, p) in posed
+                    .nodes
+                    .iter_mut()
+                    .zip(apply_rigid(&before, &nodes, &skeleton, &pose))
+                {
+                    n.pos = p;
+                }
+                let measured = binding.landmarks_on(&posed).expect("landmarks");
+                let got = read_back(&skeleton, &reference, &on, &measured).expect("read back");
+                for other in &free {
+                    let want = if other == id { angle } else { 0.0 };
+                    let have = got.posture.angles_deg[other];
+                    assert!(
+                        (have - want).abs() < 0.1,
+                        "{id} = {angle}: read {other} = {have}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_positioner_poses_the_body_with_rigid_bones() {
+        let b = standard();
+        let (catalog, binding, _) = setup();
+        let p = Positioner::prepare(&catalog, &b.model, &binding, &PrepareOptions::default())
+            .expect("prepares");
+        let smoothed: usize = p.prepared.regions.iter().map(|r| r.nodes.len()).sum();
+        assert!(smoothed > 1000, "{smoothed} region nodes");
+        let posture = Posture::new()
+            .with("knee_r.flexion", 30.0)
+            .with("elbow_l.flexion", 40.0);
+        let posed = p.pose(&posture).expect("poses");
+        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
+        let pose = p.skeleton.forward(&posture).expect("pose");
+        let rigid = apply_rigid(&b.model.positions(), &nodes, &p.skeleton, &pose);
+        for list in nodes.by_segment.values() {
+            for &i in list {
+                assert!(
+                    (0..3).all(|k| (posed[i][k] - rigid[i][k]).abs() < 1e-9),
+                    "bone node {i}"
+                );
+            }
+        }
+        let unchanged = p.pose(&Posture::new()).expect("poses");
+        assert!(unchanged
+            .iter()
+            .zip(b.model.nodes.iter())
+            .all(|(a, n)| (0..3).all(|k| (a[k] - n.pos[k]).abs() < 1e-9)));
+    }
+
+    #[test]
+    fn knee_flexion_moves_the_shank_foot_and_patella_and_nothing_else() {
+        let b = standard();
+        let (_, binding, skeleton) = setup();
+        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
+        let before = b.model.positions();
+        let posture = Posture::new().with("knee_r.flexion", 45.0);
+        let after = apply_rigid(
+            &before,
+            &nodes,
+            &skeleton,
+            &skeleton.forward(&posture).expect("pose"),
+        );
+        let moving = ["tibia_r", "fibula_r", "talus_r", "foot_r", "patella_r"];
+        for (name, list) in &nodes.by_segment {
+            let moved = list.iter().filter(|&&i| before[i] != after[i]).count();
+            if moving.contains(&name.as_str()) {
+                assert_eq!(moved, list.len(), "every node of {name} moves");
+            } else {
+                assert_eq!(moved, 0, "{name} stays");
+            }
+        }
+        // The patella turns by 0.66 of the knee angle about the epicondyle axis.
+        let pose = skeleton.forward(&posture).expect("pose");
+        let angle = |seg: &str| {
+            pose.world_from(&skeleton, seg)
+                .expect("segment")
+                .rotation
+                .angle()
+                .to_degrees()
+        };
+        assert!((angle("tibia_r") - 45.0).abs() < 1e-9);
+        assert!((angle("patella_r") - 0.66 * 45.0).abs() < 1e-9);
+    }
 }

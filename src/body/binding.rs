@@ -72,6 +72,8 @@ fn centroid(p: &[V3]) -> Option<V3> {
     Some(scale(c, 1.0 / p.len() as f64))
 }
 
+// Gaussian elimination reads clearest with row and column indices.
+#[allow(clippy::needless_range_loop)]
 /// Least-squares sphere through points (centre, radius): |p|^2 = 2 c.p + k, solved in a frame at
 /// the points' centroid. `None` for fewer than 4 points or a singular (coplanar) set.
 pub fn fit_sphere(p: &[V3]) -> Option<(V3, f64)> {
@@ -154,6 +156,30 @@ impl Ctx<'_> {
             [one] => Some(LandmarkDef::Node(*one)),
             _ => Some(LandmarkDef::Centroid(ties)),
         }
+    }
+
+    /// The node of bone `b` furthest along `dir` among its nodes within `reach` of the bone's nearest
+    /// node to `c` (ties: the one nearest `c + reach * dir`). On a bone only a cell or two thick this
+    /// still gives distinct points on opposite sides, where `node_near` of two targets may pick the
+    /// same node.
+    fn node_toward(&self, b: usize, c: V3, dir: V3, reach: f64) -> Option<LandmarkDef> {
+        let nodes = self.nodes(b);
+        let d = |v: u32| dist(self.m.pos[v as usize], c);
+        let nearest = nodes.iter().map(|&v| d(v)).fold(f64::INFINITY, f64::min);
+        let target = add(c, scale(dir, reach));
+        let key = |v: u32| {
+            let p = self.m.pos[v as usize];
+            (dot(sub(p, c), dir), -dist(p, target))
+        };
+        nodes
+            .into_iter()
+            .filter(|&v| d(v) <= nearest + reach)
+            .max_by(|&x, &y| {
+                key(x)
+                    .partial_cmp(&key(y))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
+            .map(|v| LandmarkDef::Node(u64::from(v) + 1))
     }
 
     /// The centroid of the nodes of the bone's hex nearest `t` (of all the nearest hexes when
@@ -327,7 +353,11 @@ pub fn make(model: &FeModel, m: &HexMesh, placed: &Placed, j: &Joints, d: &Domai
                 n("calcaneus_posterior"),
                 ctx.node_near(b, o(heel, -15.0, 5.0 * l, -15.0)),
             );
-            put(n("toe_tip"), ctx.node_near(b, s.toe_tip));
+            // The most anterior node of the foot: distinct from the navicular even on a coarse foot.
+            put(
+                n("toe_tip"),
+                ctx.node_toward(b, s.toe_tip, [1.0, 0.0, 0.0], 1e6),
+            );
         }
         let e = s.elbow_axis;
         let fore = normalize(sub(s.wrist, s.elbow));
@@ -339,11 +369,11 @@ pub fn make(model: &FeModel, m: &HexMesh, placed: &Placed, j: &Joints, d: &Domai
             );
             put(
                 n("humerus_medial_epicondyle"),
-                ctx.node_near(b, add(s.elbow, scale(e, -30.0))),
+                ctx.node_toward(b, s.elbow, scale(e, -1.0), 30.0),
             );
             put(
                 n("humerus_lateral_epicondyle"),
-                ctx.node_near(b, add(s.elbow, scale(e, 30.0))),
+                ctx.node_toward(b, s.elbow, e, 30.0),
             );
         }
         if let Some(b) = bone(&n("radius")) {

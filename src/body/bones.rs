@@ -615,13 +615,33 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                     })
                 })
         };
-        let mut chosen = Vec::new();
-        for c in 0..occ.len() {
-            if occ[c] && bone.shape.contains(d.cell_centre(c)) && interior(c) && free(c, &cell_bone)
-            {
-                chosen.push(c);
-            }
-        }
+        // Below 10 mm grids, forearm and hand bones only need flesh on their faces: the forearm
+        // and the mitten are too thin for a full cell of flesh all round. (At coarser grids this
+        // leaves no room for the radius beside the ulna; they take one cell each there.)
+        let thin = d.h < 10.0
+            && ["ulna", "radius", "hand"]
+                .iter()
+                .any(|t| bone.segment.starts_with(t));
+        let face6 = |c: usize| -> bool {
+            [
+                [1, 0, 0],
+                [-1, 0, 0],
+                [0, 1, 0],
+                [0, -1, 0],
+                [0, 0, 1],
+                [0, 0, -1],
+            ]
+            .iter()
+            .all(|&dd| d.neighbour(c, dd).is_some_and(|n| occ[n]))
+        };
+        let mut chosen: Vec<usize> = (0..occ.len())
+            .filter(|&c| {
+                occ[c]
+                    && bone.shape.contains(d.cell_centre(c))
+                    && (interior(c) || (thin && face6(c)))
+                    && free(c, &cell_bone)
+            })
+            .collect();
         let face_interior = |c: usize| -> bool {
             occ[c]
                 && [
@@ -668,23 +688,6 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
             return Err(BodyError::NoRoomForBone {
                 bone: bone.title.clone(),
             });
-        }
-        if std::env::var_os("REPOSE_BODY_DEBUG").is_some() {
-            eprintln!("bone {} cells {}", bone.title, chosen.len());
-            if bone.title == "trunk_skeleton" {
-                for c in 0..occ.len() {
-                    let p = d.cell_centre(c);
-                    if (p[0] + 7.0).abs() < 1.0 && p[1].abs() < 1.0 && (p[2] - 1169.0).abs() < 1.0 {
-                        eprintln!(
-                            "cell {p:?} occ {} interior {} contains {} free {}",
-                            occ[c],
-                            interior(c),
-                            bone.shape.contains(p),
-                            free(c, &cell_bone)
-                        );
-                    }
-                }
-            }
         }
         for c in chosen {
             cell_bone[c] = bi as u16;

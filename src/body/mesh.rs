@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use super::bones::{Placed, FLESH};
 use super::geom::{add, dist, scale, sub, V3};
 use super::grid::{Core, Domain};
-use super::quality::{hex_scaled_jacobian, HEX_EDGES};
+use super::quality::{hex_scaled_jacobian, hex_tangle, HEX_EDGES};
 use crate::model::{
     Element, ElementKind, FeModel, Material, Node, Part, PartKind, Section, SectionKind,
 };
@@ -222,40 +222,7 @@ fn try_move(m: &mut HexMesh, adj: &Adjacency, v: usize, p: V3, old_q: (f64, f64)
     }
 }
 
-fn stats(m: &HexMesh, label: &str) {
-    if std::env::var_os("REPOSE_BODY_DEBUG").is_none() {
-        return;
-    }
-    let mut inv = 0;
-    let mut low = 0;
-    let mut min = f64::INFINITY;
-    let mut pillow_bad = 0;
-    for (h, hex) in m.hexes.iter().enumerate() {
-        let q = hex_scaled_jacobian(&hex.map(|v| m.pos[v as usize]));
-        if q <= 0.0 {
-            inv += 1;
-            if m.hex_cell[h] == u32::MAX {
-                pillow_bad += 1;
-            }
-        }
-        if q < 0.2 {
-            low += 1;
-        }
-        min = min.min(q);
-    }
-    eprintln!("{label}: inverted {inv} (pillow {pillow_bad}) below 0.2 {low} min {min:.3}");
-    if label == "final" {
-        for hex in &m.hexes {
-            let p = hex.map(|v| m.pos[v as usize]);
-            if hex_scaled_jacobian(&p) < 0.2 {
-                eprintln!("  bad at {:.0?}", p[0]);
-            }
-        }
-    }
-}
-
 pub fn improve(m: &mut HexMesh, d: &Domain) {
-    stats(m, "projected");
     let adj = adjacency(m);
     let h = d.h;
     let min_edge = 0.15 * h;
@@ -303,9 +270,8 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
             try_move(m, &adj, v, c, q, min_edge);
         }
     }
-    stats(m, "smoothed");
     // Local optimisation of the nodes of poor hexes: pattern search.
-    for round in 0..16 {
+    for round in 0..28 {
         let mut bad: Vec<(f64, usize)> = Vec::new();
         let mut mark = vec![false; n];
         for (hi, hex) in m.hexes.iter().enumerate() {
@@ -325,13 +291,174 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
         }
         bad.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(_, v) in &bad {
-            // Later rounds let outer nodes leave the surface further (up to 0.4 h) to untangle.
-            let slack = if round < 8 { 0.2 } else { 0.4 };
+            // Later rounds let outer nodes leave the surface further (up to 0.75 h) to untangle
+            // creases.
+            let slack = match round {
+                0..8 => 0.2,
+                8..16 => 0.4,
+                16..20 => 0.75,
+                _ => 1.5,
+            };
             optimise_node(m, &adj, d, v, min_edge, slack);
         }
-        stats(m, "optimised");
+        if round >= 12 {
+            untangle(m, &adj, d, min_edge, 0.0);
+        }
+        if round >= 20 {
+            untangle(m, &adj, d, min_edge, 0.3);
+        }
+        if round >= 8 {
+            for hi in 0..m.hexes.len() {
+                if hex_scaled_jacobian(&hex_points(m, hi as u32)) < 0.2 {
+                    optimise_face(m, &adj, hi, min_edge, 4);
+                    optimise_face(m, &adj, hi, min_edge, 0);
+                }
+            }
+        }
     }
-    stats(m, "final");
+}
+
+/// Untangling: for every node of an inverted hex, pattern search on the sum of the negative
+/// normalised Jacobians of its hexes, keeping every other hex at the node at or above 0.05 (or its
+/// current quality, if lower) and the edge barrier.
+fn untangle(m: &mut HexMesh, adj: &Adjacency, d: &Domain, min_edge: f64, target: f64) {
+    let mut nodes: Vec<usize> = Vec::new();
+    for (hi, hex) in m.hexes.iter().enumerate() {
+        if hex_scaled_jacobian(&hex_points(m, hi as u32)) <= target.min(0.2) {
+            nodes.extend(hex.iter().map(|&v| v as usize).filter(|&v| !m.frozen[v]));
+        }
+    }
+    nodes.sort_unstable();
+    nodes.dedup();
+    let score = |m: &HexMesh, v: usize| -> Option<f64> {
+        let mut t = 0.0;
+        for &h in &adj.node_hexes[v] {
+            let p = hex_points(m, h);
+            let hex = &m.hexes[h as usize];
+            for e in HEX_EDGES {
+                if (hex[e[0]] as usize == v || hex[e[1]] as usize == v)
+                    && dist(p[e[0]], p[e[1]]) < min_edge
+                {
+                    return None;
+                }
+            }
+            t += hex_tangle(&p, target);
+        }
+        Some(t)
+    };
+    // Hexes at the node that are fine stay at or above this (or their current quality).
+    let fine = target.max(0.02);
+    let floor = |m: &HexMesh, v: usize| -> f64 {
+        adj.node_hexes[v]
+            .iter()
+            .map(|&h| hex_scaled_jacobian(&hex_points(m, h)))
+            .filter(|&q| q > target.min(0.2))
+            .fold(f64::INFINITY, f64::min)
+            .min(fine)
+    };
+    for v in nodes {
+        let Some(mut best) = score(m, v) else {
+            continue;
+        };
+        let keep = floor(m, v);
+        let mut step = 0.3 * d.h;
+        let mut tries = 0;
+        while step > 0.005 * d.h && tries < 120 && best < 0.0 {
+            tries += 1;
+            let base = m.pos[v];
+            let mut found: Option<(f64, V3)> = None;
+            for c in 0..27 {
+                if c == 13 {
+                    continue;
+                }
+                let dir = super::geom::normalize([
+                    (c % 3) as f64 - 1.0,
+                    ((c / 3) % 3) as f64 - 1.0,
+                    (c / 9) as f64 - 1.0,
+                ]);
+                m.pos[v] = add(base, scale(dir, step));
+                if let Some(t) = score(m, v) {
+                    let ok = adj.node_hexes[v].iter().all(|&h| {
+                        let q = hex_scaled_jacobian(&hex_points(m, h));
+                        q <= target.min(0.2) || q >= keep
+                    });
+                    if ok && t > best && found.is_none_or(|(ft, _)| t > ft) {
+                        found = Some((t, m.pos[v]));
+                    }
+                }
+            }
+            m.pos[v] = base;
+            match found {
+                Some((t, p)) => {
+                    m.pos[v] = p;
+                    best = t;
+                }
+                None => step *= 0.5,
+            }
+        }
+    }
+}
+
+/// Pattern search moving four nodes of hex `hi` (its top face, `first` = 4, or bottom, 0) together (a crease fix where no
+/// single node move helps).
+fn normalize3(v: V3) -> V3 {
+    super::geom::normalize(v)
+}
+
+fn optimise_face(m: &mut HexMesh, adj: &Adjacency, hi: usize, min_edge: f64, first: usize) {
+    let outer: Vec<usize> = m.hexes[hi][first..first + 4]
+        .iter()
+        .map(|&v| v as usize)
+        .collect();
+    if outer.iter().any(|&v| m.frozen[v]) {
+        return;
+    }
+    let quality = |m: &HexMesh| {
+        outer
+            .iter()
+            .map(|&v| node_quality(m, adj, v, min_edge))
+            .fold((f64::INFINITY, 0.0), |a, q| (a.0.min(q.0), a.1 + q.1))
+    };
+    let size = dist(m.pos[outer[0]], m.pos[outer[2]]).max(1e-9);
+    let mut step = 0.3 * size;
+    let mut q = quality(m);
+    let mut tries = 0;
+    while step > 0.005 * size && tries < 100 {
+        tries += 1;
+        let base: Vec<V3> = outer.iter().map(|&v| m.pos[v]).collect();
+        let mut best: Option<((f64, f64), V3)> = None;
+        for c in 0..26 {
+            let dir = normalize3([
+                (c % 3) as f64 - 1.0,
+                ((c / 3) % 3) as f64 - 1.0,
+                (c / 9) as f64 - 1.0,
+            ]);
+            if c == 13 {
+                continue;
+            }
+            for (k, &v) in outer.iter().enumerate() {
+                m.pos[v] = add(base[k], scale(dir, step));
+            }
+            let qn = quality(m);
+            if better(qn, q) && best.is_none_or(|(bq, _)| better(qn, bq)) {
+                best = Some((qn, dir));
+            }
+        }
+        match best {
+            Some((qn, dir)) => {
+                for (k, &v) in outer.iter().enumerate() {
+                    m.pos[v] = add(base[k], scale(dir, step));
+                }
+                q = qn;
+            }
+            None => {
+                for (k, &v) in outer.iter().enumerate() {
+                    m.pos[v] = base[k];
+                }
+                step *= 0.5;
+            }
+        }
+    }
 }
 
 fn optimise_node(
@@ -470,9 +597,15 @@ pub fn to_model(m: &HexMesh, placed: &Placed) -> FeModel {
         part(SKIN_PART, "skin", PartKind::Skin, 2, 2),
     ];
     for (b, bone) in placed.bones.iter().enumerate() {
+        // Titles a deck reader recognises as bone (it guesses part kinds from titles).
+        let title = if PartKind::guess(&bone.title, None) == PartKind::Bone {
+            bone.title.clone()
+        } else {
+            format!("{} bone", bone.title)
+        };
         parts.push(part(
             FIRST_BONE_PART + b as u64,
-            &bone.title,
+            &title,
             PartKind::Bone,
             1,
             3,

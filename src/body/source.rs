@@ -12,6 +12,9 @@ use std::collections::{BTreeMap, HashMap};
 use super::geom::{mirror_y, V3};
 use super::BodyError;
 
+/// Named points (rig bone heads or tails), project frame.
+pub type PointMap = BTreeMap<String, V3>;
+
 /// The skin: a closed triangle surface, project frame.
 #[derive(Clone, Debug)]
 pub struct Skin {
@@ -98,7 +101,7 @@ pub fn parse_obj(bytes: &[u8]) -> Result<Skin, BodyError> {
 }
 
 /// Parse the rig: for every bone, `head.default_position` and `tail.default_position`.
-pub fn parse_rig(bytes: &[u8]) -> Result<(BTreeMap<String, V3>, BTreeMap<String, V3>), BodyError> {
+pub fn parse_rig(bytes: &[u8]) -> Result<(PointMap, PointMap), BodyError> {
     let v: serde_json::Value =
         serde_json::from_slice(bytes).map_err(|e| BodyError::Rig(e.to_string()))?;
     let bones = v
@@ -241,4 +244,57 @@ pub fn load(obj: &[u8], rig: &[u8]) -> Result<Source, BodyError> {
         p[2] -= z0;
     }
     Ok(Source { skin, heads, tails })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn obj_faces_are_fanned_and_indices_checked() {
+        let s =
+            parse_obj(b"# c\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3 4/4\nf -4 -3 -2\n")
+                .expect("parses");
+        assert_eq!(s.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 1, 2]]);
+        assert!(matches!(
+            parse_obj(b"v 0 0 0\nf 1 2 3\n"),
+            Err(BodyError::Obj { line: 2, .. })
+        ));
+        assert!(matches!(
+            parse_obj(b"v 0 0 nan\n"),
+            Err(BodyError::Obj { line: 1, .. })
+        ));
+        assert!(matches!(
+            parse_obj(b"v 0 0 0\n"),
+            Err(BodyError::Obj { line: 0, .. })
+        ));
+        assert!(parse_obj(&[0xff, 0xfe]).is_err());
+    }
+
+    #[test]
+    fn rig_heads_and_tails_map_to_the_project_frame() {
+        let rig = br#"{"a.L": {"head": {"default_position": [0.1, -0.2, 0.3]},
+                        "tail": {"default_position": [0.1, -0.2, "x"]}}}"#;
+        let (heads, tails) = parse_rig(rig).expect("parses");
+        let h = heads["a.L"];
+        assert!(
+            (h[0] - 200.0).abs() < 1e-9
+                && (h[1] - 100.0).abs() < 1e-9
+                && (h[2] - 300.0).abs() < 1e-9
+        );
+        assert!(tails.is_empty());
+        assert!(matches!(parse_rig(b"[1]"), Err(BodyError::Rig(_))));
+        assert!(matches!(parse_rig(b"{"), Err(BodyError::Rig(_))));
+    }
+
+    #[test]
+    fn symmetrised_points_are_exact_mirrors() {
+        let mut m = PointMap::new();
+        m.insert("x.L".into(), [1.0, 10.0, 2.0]);
+        m.insert("x.R".into(), [1.2, -10.4, 2.0]);
+        m.insert("mid".into(), [0.0, 0.3, 5.0]);
+        symmetrise_points(&mut m);
+        assert_eq!(m["x.R"], mirror_y(m["x.L"]));
+        assert_eq!(m["mid"][1], 0.0);
+    }
 }

@@ -225,6 +225,30 @@ struct Info<'a> {
     files: Vec<String>,
     warnings: &'a [Warning],
     findings: repose::model::ValidationReport,
+    /// The binding carried in an FE-glTF file or found beside a deck (`model.binding.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    binding: Option<BindingSummary>,
+}
+
+#[derive(serde::Serialize)]
+struct BindingSummary {
+    segments: Vec<String>,
+    landmarks: Vec<String>,
+}
+
+/// Segment and landmark names of a model's binding (inside its FE-glTF, or beside its deck).
+fn binding_summary(value: &serde_json::Value) -> BindingSummary {
+    let names = |key: &str| -> Vec<String> {
+        value
+            .get(key)
+            .and_then(|v| v.as_object())
+            .map(|o| o.keys().cloned().collect())
+            .unwrap_or_default()
+    };
+    BindingSummary {
+        segments: names("segments"),
+        landmarks: names("landmarks"),
+    }
 }
 
 pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
@@ -257,6 +281,7 @@ pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
             .unwrap_or_default(),
         warnings: &loaded.warnings,
         findings: m.validate(),
+        binding: loaded.binding.as_ref().map(|(v, _)| binding_summary(v)),
     };
     if json {
         println!("{}", serde_json::to_string_pretty(&info)?);
@@ -308,6 +333,18 @@ pub fn info(path: &Path, json: bool, follow_includes: bool) -> Result<()> {
             lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]
         ),
         None => println!("  bounding box  none (no nodes)"),
+    }
+    if let Some(b) = &info.binding {
+        println!(
+            "  binding    {} segments: {}",
+            b.segments.len(),
+            b.segments.join(", ")
+        );
+        println!(
+            "             {} landmarks: {}",
+            b.landmarks.len(),
+            b.landmarks.join(", ")
+        );
     }
     for w in info.warnings {
         println!("  warning    {}:{}: {}", w.file, w.line, w.message);
