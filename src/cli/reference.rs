@@ -6,12 +6,19 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use repose::body::{self, Level};
 
+/// The builder's revision: bump it whenever `src/body/` changes what it builds, so that a body cached
+/// by an older builder is not used.
+const BUILDER_REVISION: u32 = 1;
+
 /// Where the built standard reference body is cached.
 pub fn cached_path() -> Result<PathBuf> {
     let anny = super::body::default_cache()
         .context("no cache folder: set HOME, XDG_CACHE_HOME or REPOSE_CACHE")?;
     let root = anny.parent().map(PathBuf::from).unwrap_or(anny);
-    Ok(root.join("reference-body-standard.glb"))
+    Ok(root.join(format!(
+        "reference-body-standard-{}-r{BUILDER_REVISION}.glb",
+        env!("CARGO_PKG_VERSION")
+    )))
 }
 
 /// The standard reference body's file, built and cached on first use.
