@@ -158,6 +158,20 @@ enum PostureCommand {
 }
 
 pub fn main() -> ExitCode {
+    // One line, never a backtrace: a closed pipe (`repose ... | head`) ends quietly, any other panic
+    // (a bug) is reported as one.
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("unknown");
+        if msg.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        eprintln!("repose: internal error (please report it): {msg}");
+    }));
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Convert {

@@ -187,15 +187,43 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
         };
         Box::new(move |p| Ok(positioner.pose_with(p, blend)?))
     };
+    // Table I's figures over the elements the motion deforms: those whose shape (an edge or
+    // diagonal length) changes at the sweep's largest angle. Elements that only move rigidly keep
+    // their quality, and the whole model's extremes are usually elsewhere.
+    let far = if args.to.abs() >= args.from.abs() {
+        args.to
+    } else {
+        args.from
+    };
+    let far_positions = pose(&Posture::new().with(&args.motion, far))?;
+    let reference = model.positions();
+    let subset: Vec<usize> = (0..model.elements.len())
+        .filter(|&i| {
+            let nodes = topo.nodes_of(model, i);
+            let d = |p: &[[f64; 3]], a: u32, b: u32| match (p.get(a as usize), p.get(b as usize)) {
+                (Some(x), Some(y)) => (0..3).map(|k| (x[k] - y[k]).powi(2)).sum::<f64>().sqrt(),
+                _ => 0.0,
+            };
+            nodes.iter().enumerate().any(|(k, &a)| {
+                nodes[k + 1..]
+                    .iter()
+                    .any(|&b| (d(&far_positions, a, b) - d(&reference, a, b)).abs() > 1e-9)
+            })
+        })
+        .collect();
+    let blend_name = if args.rigid_only {
+        "bones only"
+    } else if args.rotation_aware {
+        "soft tissue by kriging, rotation-aware blend"
+    } else {
+        "soft tissue by kriging"
+    };
     println!(
-        "{} on {} ({}; pre-processor metrics, Jacobian ratio at corner nodes)",
+        "{} on {} ({blend_name}): the {} of {} elements it deforms; pre-processor metrics, Jacobian ratio at corner nodes",
         args.motion,
         s.model_path.display(),
-        if args.rigid_only {
-            "bones only"
-        } else {
-            "soft tissue by kriging"
-        }
+        subset.len(),
+        model.elements.len()
     );
     println!(
         "{:>9} {:>12} {:>12} {:>12} {:>14} {:>10} {:>9} {:>12}",
@@ -214,14 +242,28 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
         let beyond = !posture.validate(&cat)?.is_empty();
         let positions = pose(&posture)?;
         let report = evaluate(model, &topo, &positions, &options)?;
+        let records: Vec<_> = subset
+            .iter()
+            .filter_map(|&i| {
+                report
+                    .elements
+                    .get(i)
+                    .filter(|r| Some(r.id) == model.elements.get(i).map(|e| e.id))
+            })
+            .filter(|r| !r.quality.degenerate)
+            .collect();
         let stat = |m: Metric, max: bool| {
-            report
-                .overall
-                .metrics
-                .iter()
-                .find(|s| s.metric == m)
-                .and_then(|s| if max { s.max } else { s.min })
-                .map_or_else(|| "-".to_string(), |e| number(e.value))
+            let values = records.iter().map(|r| r.value(m)).filter(|v| v.is_finite());
+            let v = if max {
+                values.fold(f64::NEG_INFINITY, f64::max)
+            } else {
+                values.fold(f64::INFINITY, f64::min)
+            };
+            if v.is_finite() {
+                number(v)
+            } else {
+                "-".to_string()
+            }
         };
         println!(
             "{:>8.2}{} {:>12} {:>12} {:>12} {:>14} {:>10} {:>9} {:>12}",
@@ -232,7 +274,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             stat(Metric::JacobianRatio, false),
             stat(Metric::TimeStep, false),
             stat(Metric::SkewDeg, true),
-            report.overall.inverted.len(),
+            records.iter().filter(|r| r.quality.is_inverted()).count(),
             stat(Metric::ScaledJacobian, false),
         );
     }
