@@ -59,6 +59,30 @@ impl ElementKind {
         }
     }
 
+    /// The faces of a solid kind as local corner lists in LS-DYNA node order, outward (counter-
+    /// clockwise seen from outside) for an element of positive volume; empty for shells and beams.
+    pub fn faces(self) -> &'static [&'static [usize]] {
+        match self {
+            ElementKind::Hex8 => &[
+                &[0, 3, 2, 1],
+                &[4, 5, 6, 7],
+                &[0, 1, 5, 4],
+                &[1, 2, 6, 5],
+                &[2, 3, 7, 6],
+                &[3, 0, 4, 7],
+            ],
+            ElementKind::Penta6 => &[
+                &[0, 3, 2, 1],
+                &[0, 1, 4],
+                &[3, 5, 2],
+                &[1, 2, 5, 4],
+                &[0, 4, 5, 3],
+            ],
+            ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]],
+            ElementKind::Quad4 | ElementKind::Tri3 | ElementKind::Beam2 => &[],
+        }
+    }
+
     pub fn is_solid(self) -> bool {
         matches!(
             self,

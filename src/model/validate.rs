@@ -81,29 +81,6 @@ fn norm(a: V3) -> f64 {
     dot(a, a).sqrt()
 }
 
-/// Faces of each solid kind as corner lists (local indices), outward for a positive element.
-fn solid_faces(kind: ElementKind) -> &'static [&'static [usize]] {
-    match kind {
-        ElementKind::Hex8 => &[
-            &[0, 3, 2, 1],
-            &[4, 5, 6, 7],
-            &[0, 1, 5, 4],
-            &[1, 2, 6, 5],
-            &[2, 3, 7, 6],
-            &[3, 0, 4, 7],
-        ],
-        ElementKind::Penta6 => &[
-            &[0, 3, 2, 1],
-            &[0, 1, 4],
-            &[3, 5, 2],
-            &[1, 2, 5, 4],
-            &[0, 4, 5, 3],
-        ],
-        ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]],
-        _ => &[],
-    }
-}
-
 /// Signed volume of a solid (divergence theorem over its faces, each split into triangles about its
 /// centre), area of a shell, length of a beam. Positive for a correctly oriented solid.
 pub fn measure(kind: ElementKind, p: &[V3]) -> f64 {
@@ -113,7 +90,7 @@ pub fn measure(kind: ElementKind, p: &[V3]) -> f64 {
         ElementKind::Quad4 => 0.5 * norm(cross(sub(p[2], p[0]), sub(p[3], p[1]))),
         _ => {
             let mut six_v = 0.0;
-            for face in solid_faces(kind) {
+            for face in kind.faces() {
                 let n = face.len() as f64;
                 let mut c = [0.0; 3];
                 for &i in face.iter() {

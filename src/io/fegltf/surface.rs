@@ -22,30 +22,6 @@ pub struct PartSurface {
     pub lines: Vec<[u32; 2]>,
 }
 
-/// Faces of each solid kind as local corner lists in LS-DYNA node order, outward for an element of
-/// positive volume.
-pub(crate) fn solid_faces(kind: ElementKind) -> &'static [&'static [usize]] {
-    match kind {
-        ElementKind::Hex8 => &[
-            &[0, 3, 2, 1],
-            &[4, 5, 6, 7],
-            &[0, 1, 5, 4],
-            &[1, 2, 6, 5],
-            &[2, 3, 7, 6],
-            &[3, 0, 4, 7],
-        ],
-        ElementKind::Penta6 => &[
-            &[0, 3, 2, 1],
-            &[0, 1, 4],
-            &[3, 5, 2],
-            &[1, 2, 5, 4],
-            &[0, 4, 5, 3],
-        ],
-        ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]],
-        ElementKind::Quad4 | ElementKind::Tri3 | ElementKind::Beam2 => &[],
-    }
-}
-
 type V3 = [f64; 3];
 
 fn sub(a: V3, b: V3) -> V3 {
@@ -252,7 +228,7 @@ fn part_surface(
             ElementKind::Hex8 | ElementKind::Penta6 | ElementKind::Tet4 => {
                 let mut own = [Face::default(); 6];
                 let mut count = 0;
-                for f in solid_faces(e.kind) {
+                for f in e.kind.faces() {
                     let p = polygon(f.iter().filter_map(|&c| idx.get(c).copied()));
                     if let (true, Some(slot)) = (p.len >= 3, own.get_mut(count)) {
                         *slot = p;
