@@ -236,10 +236,12 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
         "inverted",
         "scaled J min"
     );
+    let mut any_beyond = false;
     for k in 0..count {
         let angle = args.from + k as f64 * args.step;
         let posture = Posture::new().with(&args.motion, angle);
         let beyond = !posture.validate(&cat)?.is_empty();
+        any_beyond |= beyond;
         let positions = pose(&posture)?;
         let report = evaluate(model, &topo, &positions, &options)?;
         let records: Vec<_> = subset
@@ -278,7 +280,9 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             stat(Metric::ScaledJacobian, false),
         );
     }
-    println!("* beyond the normal range of motion");
+    if any_beyond {
+        println!("* beyond the normal range of motion");
+    }
     Ok(())
 }
 
