@@ -1,40 +1,7 @@
-//! Small vector helpers and the closest point on a triangle.
+//! Small vector helpers (the shared ones of `model::vec3`) and the closest point on a triangle.
 
-pub type V3 = [f64; 3];
+pub use crate::model::vec3::{add, cross, dist, dot, norm, normalize, scale, sub, V3};
 
-pub fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-pub fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-pub fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-pub fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-pub fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
-pub fn dist(a: V3, b: V3) -> f64 {
-    norm(sub(a, b))
-}
-pub fn normalize(a: V3) -> V3 {
-    let n = norm(a);
-    if n > 0.0 {
-        scale(a, 1.0 / n)
-    } else {
-        [0.0; 3]
-    }
-}
 pub fn lerp(a: V3, b: V3, t: f64) -> V3 {
     add(a, scale(sub(b, a), t))
 }

@@ -6,6 +6,7 @@
 
 mod topology;
 mod validate;
+pub mod vec3;
 
 pub use topology::{Topology, TopologyError};
 pub use validate::{measure, Finding, FindingKind, ValidationReport};

@@ -1,40 +1,6 @@
-//! Small vector helpers on `[f64; 3]` for the metric code.
+//! Vector helpers for the metric code: the shared ones of `model::vec3`, and two of its own.
 
-pub(crate) type V3 = [f64; 3];
-
-#[inline]
-pub(crate) fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-#[inline]
-pub(crate) fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-#[inline]
-pub(crate) fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-#[inline]
-pub(crate) fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-pub(crate) fn norm2(a: V3) -> f64 {
-    dot(a, a)
-}
-
-#[inline]
-pub(crate) fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
+pub(crate) use crate::model::vec3::{add, cross, dot, norm, norm2, sub, V3};
 
 /// Triple product a . (b x c), the determinant of the columns a, b, c.
 #[inline]

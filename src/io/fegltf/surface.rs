@@ -9,6 +9,7 @@
 
 use std::collections::HashMap;
 
+use crate::model::vec3::{cross, dot, sub, V3};
 use crate::model::{ElementKind, FeModel};
 
 /// The triangles and line segments of one part, as node indices (into `FeModel::nodes`).
@@ -20,24 +21,6 @@ pub struct PartSurface {
     pub triangles: Vec<[u32; 3]>,
     /// One segment per beam.
     pub lines: Vec<[u32; 2]>,
-}
-
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// Six times the signed volume enclosed by triangles (divergence theorem), positive for a closed
