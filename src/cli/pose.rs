@@ -205,11 +205,12 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     } else {
         Blend::Kriging
     };
-    let (after, how) = if args.rigid_only {
+    let (after, how, bone) = if args.rigid_only {
         let pose = skeleton.forward(&posture)?;
         (
             apply_rigid(&before, &nodes, &skeleton, &pose),
             "rigidly (bones only)".to_string(),
+            bone_segments(&loaded.model, &nodes, &skeleton).0,
         )
     } else {
         let positioner =
@@ -238,10 +239,10 @@ pub fn pose(args: PoseArgs) -> Result<()> {
                 "(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging{})",
                 if args.rotation_aware { ", rotation-aware" } else { "" }
             ),
+            positioner.bone,
         )
     };
     let mut after = after;
-    let (bone, _) = bone_segments(&loaded.model, &nodes, &skeleton);
     let declared: Vec<(u64, u64)> = repose::io::keyword::joint_node_pairs(&loaded.model)
         .into_iter()
         .map(|p| p.nodes)
