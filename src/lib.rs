@@ -10,5 +10,6 @@ pub mod kinematics;
 pub mod model;
 pub mod quality;
 pub mod smoothing;
+pub mod web;
 
 pub use model::FeModel;

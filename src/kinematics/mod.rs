@@ -14,8 +14,8 @@ mod skeleton;
 mod spec;
 
 pub use catalog::Catalog;
-pub use forward::{apply_rigid, Pose};
-pub use posture::{Posture, PostureError, RangeWarning, PRESET_FILES};
+pub use forward::{apply_rigid, rotation_about, Pose};
+pub use posture::{Posture, PostureError, RangeWarning, POSTURE_VERSION, PRESET_FILES};
 pub use readback::{read_back, ReadBack, ReadBackError};
 pub use skeleton::{
     Articulation, Axis, Drive, Motion, Segment, Skeleton, SkeletonError, RIGID_ATTACHMENTS,

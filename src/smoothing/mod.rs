@@ -1,5 +1,6 @@
 //! Soft-tissue smoothing: local dual kriging and the posture-independent blend table.
 
+pub mod cache;
 mod decimate;
 mod kriging;
 mod pairs;
@@ -8,10 +9,13 @@ mod prepare;
 mod rotational;
 mod table;
 
+pub use cache::CacheError;
 pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
 pub use pairs::{drifting, joint_pairs, merge, tolerance, Drift, NodePair};
 pub use positioner::{bone_segments, Blend, Positioner, PositionerError};
-pub use prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region, RegionSetup};
+pub use prepare::{
+    prepare, prepare_with_progress, PrepareError, PrepareOptions, Prepared, Region, RegionSetup,
+};
 pub use rotational::{pose_rotation_aware, RegionFrame};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};

@@ -3,7 +3,8 @@
 
 use std::collections::BTreeMap;
 
-use super::prepare::{prepare, PrepareError, PrepareOptions, Prepared, Region};
+use super::cache::{self, CacheError};
+use super::prepare::{prepare_with_progress, PrepareError, PrepareOptions, Prepared, Region};
 use super::rotational::{pose_rotation_aware, RegionFrame};
 use super::table::{Affine, PoseError};
 use crate::anatomy::{AnatomyError, Binding, SegmentNodes};
@@ -28,6 +29,8 @@ pub enum PositionerError {
     Posture(#[from] PostureError),
     #[error(transparent)]
     Pose(#[from] PoseError),
+    #[error(transparent)]
+    Cache(#[from] CacheError),
 }
 
 /// A prepared model: the skeleton and the blend table.
@@ -40,6 +43,8 @@ pub struct Positioner {
     pub frames: Vec<RegionFrame>,
     /// The segment of every bone node (by node index).
     pub bone: Vec<Option<u32>>,
+    /// The fingerprint of the preparation's inputs (see [`super::cache`]).
+    pub fingerprint: u64,
 }
 
 /// How region nodes follow the bones.
@@ -99,15 +104,21 @@ pub fn bone_segments(
     (bone, outside)
 }
 
-impl Positioner {
-    /// Evaluate the joints on the model, find every joint's transitional region (its `region` in
-    /// `joints/`), and prepare the blend table.
-    pub fn prepare(
+/// What a preparation reads, besides the options: evaluated once per model.
+struct Inputs {
+    skeleton: Skeleton,
+    bone: Vec<Option<u32>>,
+    regions: Vec<Region>,
+    frames: Vec<RegionFrame>,
+    positions: Vec<[f64; 3]>,
+}
+
+impl Inputs {
+    fn of(
         catalog: &Catalog,
         model: &FeModel,
         binding: &Binding,
-        options: &PrepareOptions,
-    ) -> Result<Positioner, PositionerError> {
+    ) -> Result<Inputs, PositionerError> {
         let skeleton = Skeleton::on_model(catalog, model, binding)?;
         let landmarks = binding.landmarks_on(model)?;
         let nodes = binding.segment_nodes(model)?;
@@ -147,20 +158,95 @@ impl Positioner {
                 });
             }
         }
-        let prepared = prepare(
-            &model.positions(),
-            &bone,
-            skeleton.segments.len(),
-            &regions,
-            options,
-        )?;
-        Ok(Positioner {
+        Ok(Inputs {
             skeleton,
-            prepared,
+            bone,
             regions,
             frames,
-            bone,
+            positions: model.positions(),
         })
+    }
+
+    fn fingerprint(&self, options: &PrepareOptions) -> u64 {
+        cache::fingerprint(
+            &self.positions,
+            &self.bone,
+            self.skeleton.segments.len(),
+            &self.regions,
+            options,
+        )
+    }
+
+    fn into_positioner(self, prepared: Prepared, fingerprint: u64) -> Positioner {
+        Positioner {
+            skeleton: self.skeleton,
+            prepared,
+            regions: self.regions,
+            frames: self.frames,
+            bone: self.bone,
+            fingerprint,
+        }
+    }
+}
+
+impl Positioner {
+    /// Evaluate the joints on the model, find every joint's transitional region (its `region` in
+    /// `joints/`), and prepare the blend table.
+    pub fn prepare(
+        catalog: &Catalog,
+        model: &FeModel,
+        binding: &Binding,
+        options: &PrepareOptions,
+    ) -> Result<Positioner, PositionerError> {
+        Self::prepare_with_progress(catalog, model, binding, options, &mut |_, _| {})
+    }
+
+    /// As [`Positioner::prepare`], calling `progress(done, total)` as region solves finish.
+    pub fn prepare_with_progress(
+        catalog: &Catalog,
+        model: &FeModel,
+        binding: &Binding,
+        options: &PrepareOptions,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Positioner, PositionerError> {
+        let inputs = Inputs::of(catalog, model, binding)?;
+        let prepared = prepare_with_progress(
+            &inputs.positions,
+            &inputs.bone,
+            inputs.skeleton.segments.len(),
+            &inputs.regions,
+            options,
+            progress,
+        )?;
+        let fp = inputs.fingerprint(options);
+        Ok(inputs.into_positioner(prepared, fp))
+    }
+
+    /// A positioner from a table prepared earlier ([`Positioner::cache_bytes`]), refused unless it was
+    /// made from this model, binding, joint set and options.
+    pub fn from_cache(
+        catalog: &Catalog,
+        model: &FeModel,
+        binding: &Binding,
+        options: &PrepareOptions,
+        bytes: &[u8],
+    ) -> Result<Positioner, PositionerError> {
+        let inputs = Inputs::of(catalog, model, binding)?;
+        let fp = inputs.fingerprint(options);
+        let prepared = cache::from_bytes(bytes, fp, model.nodes.len())?;
+        if prepared.table.segments != inputs.skeleton.segments.len()
+            || prepared.regions.len() != inputs.regions.len()
+        {
+            return Err(PositionerError::Cache(CacheError::Invalid(
+                "segment or region count differs from the model's".into(),
+            )));
+        }
+        Ok(inputs.into_positioner(prepared, fp))
+    }
+
+    /// The prepared table as bytes (see [`super::cache`]), for [`Positioner::from_cache`].
+    pub fn cache_bytes(&self) -> Vec<u8> {
+        cache::to_bytes(&self.prepared, self.fingerprint)
     }
 
     /// The segment transforms of a posture, as the table takes them.

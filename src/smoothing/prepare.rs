@@ -105,6 +105,26 @@ pub fn prepare(
     regions: &[Region],
     options: &PrepareOptions,
 ) -> Result<Prepared, PrepareError> {
+    prepare_with_progress(
+        positions,
+        bone_segment,
+        segments,
+        regions,
+        options,
+        &mut |_, _| {},
+    )
+}
+
+/// As [`prepare`], calling `progress(done, total)` as the region solves finish (natively they run in
+/// parallel and report once at the end; in wasm after each region).
+pub fn prepare_with_progress(
+    positions: &[[f64; 3]],
+    bone_segment: &[Option<u32>],
+    segments: usize,
+    regions: &[Region],
+    options: &PrepareOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Prepared, PrepareError> {
     let n = positions.len();
     if bone_segment.len() != n {
         return Err(PrepareError::Length {
@@ -188,17 +208,23 @@ pub fn prepare(
     #[cfg(not(target_arch = "wasm32"))]
     let solved: Vec<RegionSolution> = {
         use rayon::prelude::*;
-        regions
+        let solved = regions
             .par_iter()
             .enumerate()
             .map(solve)
-            .collect::<Result<_, _>>()?
+            .collect::<Result<_, _>>()?;
+        progress(regions.len(), regions.len());
+        solved
     };
     #[cfg(target_arch = "wasm32")]
     let solved: Vec<RegionSolution> = regions
         .iter()
         .enumerate()
-        .map(solve)
+        .map(|kr| {
+            let s = solve(kr);
+            progress(kr.0 + 1, regions.len());
+            s
+        })
         .collect::<Result<_, _>>()?;
     let mut blends: Vec<Vec<Term>> = vec![Vec::new(); n];
     let mut setups = Vec::with_capacity(regions.len());

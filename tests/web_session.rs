@@ -1,0 +1,305 @@
+//! The page's session (src/web/session.rs) natively, on the coarse reference body: what the browser
+//! shows and exports must equal what the library and the CLI compute.
+//!
+//! Needs the Anny data (see tests/body.rs); runs scripts/fetch-anny.sh when it is missing.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+use repose::anatomy::Binding;
+use repose::body::{self, Level};
+use repose::io::{fegltf, keyword};
+use repose::kinematics::{Catalog, Posture};
+use repose::smoothing::{Positioner, PrepareOptions};
+use repose::web::session::{prepare_model, Session};
+use serde_json::Value;
+
+const OBJ: &str = "anny/data/topology/notoes.obj";
+const RIG: &str = "anny/data/mpfb2/rigs/standard/rig.default.json";
+
+fn cache() -> PathBuf {
+    let base = std::env::var_os("REPOSE_CACHE")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|x| PathBuf::from(x).join("repose")))
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/repose")))
+        .expect("no cache folder: set HOME, XDG_CACHE_HOME or REPOSE_CACHE");
+    base.join("anny-0.6.2")
+}
+
+/// The coarse body as FE-glTF bytes (with its binding), built once.
+fn glb() -> &'static [u8] {
+    static GLB: OnceLock<Vec<u8>> = OnceLock::new();
+    GLB.get_or_init(|| {
+        let dir = cache();
+        if !dir.join(OBJ).is_file() {
+            let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scripts/fetch-anny.sh");
+            let ok = Command::new("bash")
+                .arg(script)
+                .status()
+                .expect("fetch-anny.sh");
+            assert!(
+                ok.success(),
+                "scripts/fetch-anny.sh failed: the Anny data is needed"
+            );
+        }
+        let obj = std::fs::read(dir.join(OBJ)).expect("skin OBJ");
+        let rig = std::fs::read(dir.join(RIG)).expect("rig JSON");
+        let b = body::build(&obj, &rig, Level::Coarse).expect("coarse body");
+        let att = [("binding".to_string(), b.binding.to_json())]
+            .into_iter()
+            .collect();
+        fegltf::write_glb_with(&b.model, &att).expect("glb")
+    })
+}
+
+fn files() -> BTreeMap<String, Vec<u8>> {
+    [("coarse.glb".to_string(), glb().to_vec())]
+        .into_iter()
+        .collect()
+}
+
+/// The prepared table, as the worker makes it.
+fn prepared() -> &'static [u8] {
+    static P: OnceLock<Vec<u8>> = OnceLock::new();
+    P.get_or_init(|| {
+        let mut calls = Vec::new();
+        let bytes = prepare_model("glb", files(), "coarse.glb", None, &mut |d, t| {
+            calls.push((d, t))
+        })
+        .expect("prepare");
+        let &(d, t) = calls.last().expect("progress is reported");
+        assert_eq!(d, t, "the last progress call reports completion");
+        bytes
+    })
+}
+
+fn session() -> Session {
+    let mut s = Session::load("glb", files(), "coarse.glb", None).expect("loads");
+    s.adopt_prepared(prepared()).expect("adopts");
+    s
+}
+
+fn json(s: &str) -> Value {
+    serde_json::from_str(s).expect("JSON")
+}
+
+#[test]
+fn fragment_pose_equals_the_library_positioner() {
+    let mut s = session();
+    let out =
+        json(&s.set_fragment("#pose=knee_r.flexion:30,hip_l.abduction:15,elbow_r.flexion:45"));
+    assert_eq!(out["errors"].as_array().map(Vec::len), Some(0), "{out}");
+    s.pose().expect("poses");
+
+    // The same through the library, as `repose pose` does it.
+    let (model, att) = fegltf::read_glb_with(glb()).expect("reads");
+    let binding = Binding::from_value(&att["binding"]).expect("binding");
+    let cat = Catalog::builtin().expect("catalog");
+    let p = Positioner::prepare(&cat, &model, &binding, &PrepareOptions::default()).expect("prep");
+    let posture = Posture::new()
+        .with("knee_r.flexion", 30.0)
+        .with("hip_l.abduction", 15.0)
+        .with("elbow_r.flexion", 45.0);
+    let expected = p.pose(&posture).expect("pose");
+    assert_eq!(s.positions(), expected.as_slice());
+    assert_ne!(expected, model.positions(), "the posture moves nodes");
+
+    // Exports: the *NODE include and the FE-glTF, as the CLI writes them.
+    let k = keyword::write_node_include(&model, Some(&expected)).expect("k");
+    assert_eq!(s.export_nodes_k().expect("k").as_bytes(), k.as_slice());
+    let mut posed = model.clone();
+    for (n, q) in posed.nodes.iter_mut().zip(&expected) {
+        n.pos = *q;
+    }
+    let glb = fegltf::write_glb_with(&posed, &att).expect("glb");
+    assert_eq!(s.export_glb().expect("glb"), glb);
+    assert_eq!(
+        s.fragment(),
+        "#pose=elbow_r.flexion:45,hip_l.abduction:15,knee_r.flexion:30"
+    );
+    assert!(s.export_deck().expect("deck").is_none(), "a glb is no deck");
+}
+
+#[test]
+fn prepared_bytes_from_the_worker_equal_a_prepare_here() {
+    let mut here = Session::load("glb", files(), "coarse.glb", None).expect("loads");
+    assert!(!here.prepared());
+    here.prepare(&mut |_, _| {}).expect("prepares");
+    assert_eq!(here.prepared_bytes().as_deref(), Some(prepared()));
+    // A table for another model is refused with a message, and the session stays usable.
+    let mut other = Session::load("glb", files(), "coarse.glb", None).expect("loads");
+    let mut bad = prepared().to_vec();
+    bad[8] ^= 1; // the fingerprint
+    let e = other.adopt_prepared(&bad).expect_err("refused");
+    assert!(e.contains("another model"), "{e}");
+    assert!(other.adopt_prepared(&bad[..100]).is_err());
+    assert!(!other.prepared());
+}
+
+#[test]
+fn a_bad_link_applies_the_rest_and_names_each_problem() {
+    let mut s = session();
+    let out = json(&s.set_fragment("#pose=knee_r.flexion:20,nosuch.motion:5,elbow_l.flexion:abc,knee_l.flexion:1e999,patella_r.flexion:3"));
+    let errors: Vec<String> = out["errors"]
+        .as_array()
+        .expect("errors")
+        .iter()
+        .map(|e| e.as_str().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(errors.len(), 4, "{errors:?}");
+    assert!(errors.iter().any(|e| e.contains("nosuch.motion")));
+    assert!(errors.iter().any(|e| e.contains("elbow_l.flexion")));
+    assert!(errors.iter().any(|e| e.contains("knee_l.flexion")));
+    assert_eq!(s.fragment(), "#pose=knee_r.flexion:20");
+    // Beyond the normal range: applied, and warned about.
+    let out = json(&s.set_angle("knee_r.flexion", 170.0).expect("allowed"));
+    assert_eq!(out["warnings"].as_array().map(Vec::len), Some(1), "{out}");
+    assert!(s.set_angle("knee_r.flexion", f64::NAN).is_err());
+    let e = s.set_angle("no.such", 1.0).expect_err("unknown");
+    assert!(e.contains("no.such"), "{e}");
+    // Posture JSON: the same leniency.
+    let out = json(&s.set_posture(
+        r#"{"version": 1, "angles": {"hip_r.flexion": 30, "bogus.x": 1, "knee_r.flexion": "x"}}"#,
+    ));
+    assert_eq!(out["errors"].as_array().map(Vec::len), Some(2), "{out}");
+    assert_eq!(s.fragment(), "#pose=hip_r.flexion:30");
+    let out = json(&s.set_posture("not json"));
+    assert_eq!(out["errors"].as_array().map(Vec::len), Some(1));
+    // A fragment round-trips: what the page writes, it reads back to the same posture.
+    s.set_fragment("#pose=shoulder_l.abduction:-12.25,neck.axial_rotation:33.5");
+    let f = s.fragment();
+    let mut t = session();
+    t.set_fragment(&f);
+    assert_eq!(t.posture(), s.posture());
+}
+
+#[test]
+fn info_lists_every_motion_preset_and_part() {
+    let s = session();
+    let info = json(&s.info_json());
+    let cat = Catalog::builtin().expect("catalog");
+    let listed: usize = info["joints"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .map(|j| j["motions"].as_array().map_or(0, Vec::len))
+        .sum();
+    assert_eq!(listed, cat.motions().count());
+    assert_eq!(info["presets"].as_object().map(|p| p.len()), Some(6));
+    assert!(info["presets"]["driver"]["angles"]["knee_r.flexion"].is_number());
+    assert_eq!(
+        info["parts"].as_array().map(Vec::len),
+        Some(s.parts().len())
+    );
+    assert!(info["prepared"].as_bool().expect("bool"));
+    // The A-pose body's reference posture has abducted shoulders.
+    let abd = info["reference"]["shoulder_r.abduction"]
+        .as_f64()
+        .expect("read back");
+    assert!(
+        abd > 20.0,
+        "shoulder abduction in the reference posture: {abd}"
+    );
+}
+
+#[test]
+fn quality_and_heat_map_follow_the_posture() {
+    let mut s = session();
+    let q0 = json(&s.quality_json());
+    assert_eq!(q0["inverted"], 0, "{q0}");
+    let sj0 = q0["min_scaled_jacobian"]["value"].as_f64().expect("sj");
+    s.set_angle("knee_r.flexion", 60.0).expect("set");
+    s.pose().expect("pose");
+    let q1 = json(&s.quality_json());
+    let sj1 = q1["min_scaled_jacobian"]["value"].as_f64().expect("sj");
+    assert!(
+        sj1 < sj0,
+        "bending the knee lowers the worst scaled Jacobian: {sj0} -> {sj1}"
+    );
+    let (h, scale) = s.heat_values("scaled_jacobian").expect("heat");
+    assert_eq!(h.len(), s.positions().len());
+    assert!(h.iter().all(|&v| v == -1.0 || (0.0..=1.0).contains(&v)));
+    assert!(h.iter().any(|&v| v > 0.0));
+    assert_eq!(json(&scale)["worse"], "low");
+    assert!(s.heat_values("nonsense").is_err());
+    let (w, c, size) = s.worst().expect("worst");
+    assert_eq!(json(&w)["id"], q1["worst"]["id"]);
+    assert!(c.iter().all(|v| v.is_finite()) && size > 0.0);
+    let csv = s.export_quality_csv();
+    assert_eq!(csv.lines().count(), s.model().elements.len() + 1);
+}
+
+#[test]
+fn teaching_axis_passes_through_its_posed_landmarks() {
+    let mut s = session();
+    s.set_angle("knee_r.flexion", 40.0).expect("set");
+    s.set_angle("hip_r.flexion", 30.0).expect("set");
+    s.pose().expect("pose");
+    let t = s.teaching("knee_r.flexion").expect("teaching");
+    assert!(t.lines.len() > 50 && t.lines.len() % 2 == 0);
+    assert!(t.labels.len() >= 2, "{:?}", t.labels);
+    // The axis is the first line; every labelled landmark of a two-point axis lies on it.
+    let (a, b) = (t.lines[0].0, t.lines[1].0);
+    let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let dn = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    for (name, p) in &t.labels {
+        let v = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
+        let c = [
+            v[1] * d[2] - v[2] * d[1],
+            v[2] * d[0] - v[0] * d[2],
+            v[0] * d[1] - v[1] * d[0],
+        ];
+        let dist = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt() / dn;
+        assert!(dist < 0.05, "{name} is {dist} mm off the drawn axis");
+    }
+    assert!(s.teaching("no.such").is_none());
+}
+
+#[test]
+fn a_deck_loads_with_its_binding_and_exports_byte_identical_files() {
+    let (model, att) = fegltf::read_glb_with(glb()).expect("reads");
+    let deck = keyword::write_deck(&model, None).expect("deck");
+    let files: BTreeMap<String, Vec<u8>> =
+        [("body.k".to_string(), deck.clone())].into_iter().collect();
+    let e = Session::load("deck", files.clone(), "body.k", None)
+        .err()
+        .expect("needs a binding");
+    assert!(e.contains("binding"), "{e}");
+    let binding = att["binding"].to_string();
+    let mut s = Session::load("deck", files, "body.k", Some(&binding)).expect("loads");
+    let out = s.export_deck().expect("export").expect("a deck");
+    assert_eq!(out.len(), 1);
+    assert_eq!(
+        out[0].1, deck,
+        "unposed, the deck comes back byte-identical"
+    );
+    assert_eq!(json(&s.info_json())["source"], "deck");
+    s.set_angle("elbow_l.flexion", 30.0).expect("set");
+    s.pose().expect("pose (rigid: not prepared)");
+    let out = s.export_deck().expect("export").expect("a deck");
+    assert_ne!(out[0].1, deck);
+    // A bad file names its line.
+    let bad: BTreeMap<String, Vec<u8>> = [(
+        "bad.k".to_string(),
+        b"*KEYWORD\n*NODE\n       1     x.5     0.0     0.0\n*END\n".to_vec(),
+    )]
+    .into_iter()
+    .collect();
+    let e = Session::load("deck", bad, "bad.k", Some(&binding))
+        .err()
+        .expect("bad");
+    assert!(e.contains("bad.k:3"), "{e}");
+    let e = Session::load(
+        "glb",
+        [("x.glb".to_string(), b"glTF garbage".to_vec())]
+            .into_iter()
+            .collect(),
+        "x.glb",
+        None,
+    )
+    .err()
+    .expect("bad glb");
+    assert!(e.starts_with("x.glb"), "{e}");
+}
