@@ -321,18 +321,33 @@ function runQuality() {
     return null;
   }
   state.quality = q;
+  if (q.error) {
+    $('q-state').textContent = '';
+    showBanner(`Quality could not be evaluated: ${q.error}`, 'warn');
+    return q;
+  }
   const set = (id, text, cls) => {
     const el = $(id);
     el.textContent = text;
     el.className = cls || '';
   };
-  set('q-min_jacobian', fmtNum(q.min_jacobian), q.min_jacobian !== null && q.min_jacobian <= 0 ? 'bad' : '');
-  set('q-min_scaled_jacobian', fmtNum(q.min_scaled_jacobian), q.min_scaled_jacobian !== null && q.min_scaled_jacobian <= 0 ? 'bad' : '');
-  set('q-max_warpage', q.max_warpage === null ? '–' : `${fmtNum(q.max_warpage, 3)}°`);
+  // Each figure is a number or {value, id} (the element it was found at).
+  const val = (x) => (x !== null && typeof x === 'object' ? x.value : x);
+  const at = (x, idKey) => {
+    const id = x !== null && typeof x === 'object' ? x.id : q[idKey];
+    return id !== undefined && id !== null ? ` (#${id})` : '';
+  };
+  const minJ = val(q.min_jacobian);
+  const minSJ = val(q.min_scaled_jacobian);
+  set('q-min_jacobian', `${fmtNum(minJ)}${at(q.min_jacobian)}`, minJ !== null && minJ <= 0 ? 'bad' : '');
+  set('q-min_scaled_jacobian', `${fmtNum(minSJ)}${at(q.min_scaled_jacobian)}`, minSJ !== null && minSJ <= 0 ? 'bad' : '');
+  const warp = val(q.max_warpage);
+  set('q-max_warpage', warp === null || warp === undefined ? '–' : `${fmtNum(warp, 3)}°${at(q.max_warpage)}`);
   const inv = q.inverted ?? 0;
   const invIds = (q.inverted_ids || []).slice(0, 8).join(', ');
-  set('q-inverted', inv ? `${inv}${invIds ? ` (${invIds}${q.inverted_ids.length > 8 ? ', …' : ''})` : ''}` : '0', inv ? 'bad' : 'good');
-  set('q-min_time_step', q.min_time_step === null ? '–' : `${fmtNum(q.min_time_step, 3)} ms${q.min_time_step_id !== undefined && q.min_time_step_id !== null ? ` (#${q.min_time_step_id})` : ''}`);
+  set('q-inverted', inv ? `${inv}${invIds ? ` (${invIds}${inv > 8 ? ', …' : ''})` : ''}` : '0', inv ? 'bad' : 'good');
+  const dt = val(q.min_time_step);
+  set('q-min_time_step', dt === null || dt === undefined ? '–' : `${fmtNum(dt, 3)} ms${at(q.min_time_step, 'min_time_step_id')}`);
   set('q-worst', q.worst ? `#${q.worst.id} ${q.worst.metric} ${fmtNum(q.worst.value, 3)}` : '–');
   $('q-state').textContent = `${q.elements ?? ''} elements, ${fmtNum(q.evaluated_ms, 3)} ms`;
   if (state.heat) applyHeatmap(state.heat);
@@ -702,7 +717,9 @@ $('copy-lr').addEventListener('click', () => postureAction(mirroredAngles(curren
 $('copy-rl').addEventListener('click', () => postureAction(mirroredAngles(currentAngles(), 'rl')));
 $('preset').addEventListener('change', (e) => {
   const name = e.target.value;
-  const angles = state.info?.presets?.[name];
+  const preset = state.info?.presets?.[name];
+  // {description, angles} (or a bare {motion: deg})
+  const angles = preset && preset.angles && typeof preset.angles === 'object' ? preset.angles : preset;
   if (angles) {
     postureAction({ ...angles });
     setStatus(`Preset ${name.replace(/_/g, ' ')}`);
@@ -722,6 +739,8 @@ function buildPresets(info) {
     const o = document.createElement('option');
     o.value = name;
     o.textContent = name.replace(/_/g, ' ');
+    const d = info.presets[name]?.description;
+    if (d) o.title = d;
     sel.append(o);
   }
 }
@@ -858,6 +877,9 @@ async function openModel(source, { fragment = null, keepPosture = false } = {}) 
   buildParts(info);
   buildPresets(info);
   buildReference(info);
+  if (Array.isArray(info.metrics)) {
+    for (const o of $('heatmap').options) o.hidden = o.value !== '' && !info.metrics.includes(o.value);
+  }
   if (state.heat) applyHeatmap(state.heat);
   if (info.warnings && info.warnings.length) showBanner(`${source.name}:\n${info.warnings.join('\n')}`, 'warn');
   if (source.missing && source.missing.length) showBanner(`Includes not given (open them together with the main file): ${source.missing.join(', ')}`, 'warn');

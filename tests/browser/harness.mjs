@@ -30,7 +30,7 @@ export async function launch({ webgpu = true } = {}) {
 /** Starts scripts/serve.mjs on a free port; returns {url, close()}. */
 export function serve() {
   return new Promise((resolve, reject) => {
-    const child = spawn(process.execPath, [join(ROOT, 'scripts', 'serve.mjs'), '0', join(ROOT, 'www')], {
+    const child = spawn(process.execPath, [join(ROOT, 'scripts', 'serve.mjs'), '0', process.env.REPOSE_WWW || join(ROOT, 'www')], {
       stdio: ['ignore', 'pipe', 'inherit'],
     });
     let out = '';
