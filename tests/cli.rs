@@ -222,5 +222,26 @@ fn body_writes_a_deck_and_its_binding() {
     let info = repose(&["info", deck.to_str().expect("utf-8 path")]);
     let text = String::from_utf8_lossy(&info.stdout);
     assert!(text.contains("61 landmarks"), "{text}");
+
+    // `repose prepare` caches the blend table in FE-glTF; posing from it equals preparing anew.
+    let prepared = dir.join("prepared.glb");
+    let out = repose(&["prepare", s(&deck), "-o", s(&prepared)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stdout(&out).contains("prepared 15 regions"),
+        "{}",
+        stdout(&out)
+    );
+    let (a, b) = (dir.join("a.k"), dir.join("b.k"));
+    let set = "knee_r.flexion=30";
+    let out_a = repose(&["pose", s(&prepared), "--set", set, "-o", s(&a)]);
+    assert!(out_a.status.success(), "{}", stderr(&out_a));
+    assert!(!stderr(&out_a).contains("cached"), "{}", stderr(&out_a));
+    let out_b = repose(&["pose", s(&deck), "--set", set, "-o", s(&b)]);
+    assert!(out_b.status.success(), "{}", stderr(&out_b));
+    assert_eq!(std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
+    let refused = repose(&["prepare", s(&deck), "-o", s(&dir.join("x.k"))]);
+    assert!(!refused.status.success());
+    assert!(stderr(&refused).contains(".glb"), "{}", stderr(&refused));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -238,7 +238,7 @@ fn teaching_axis_passes_through_its_posed_landmarks() {
     s.set_angle("hip_r.flexion", 30.0).expect("set");
     s.pose().expect("pose");
     let t = s.teaching("knee_r.flexion").expect("teaching");
-    assert!(t.lines.len() > 50 && t.lines.len() % 2 == 0);
+    assert!(t.lines.len() > 50 && t.lines.len().is_multiple_of(2));
     assert!(t.labels.len() >= 2, "{:?}", t.labels);
     // The axis is the first line; every labelled landmark of a two-point axis lies on it.
     let (a, b) = (t.lines[0].0, t.lines[1].0);
@@ -302,4 +302,37 @@ fn a_deck_loads_with_its_binding_and_exports_byte_identical_files() {
     .err()
     .expect("bad glb");
     assert!(e.starts_with("x.glb"), "{e}");
+}
+
+#[test]
+fn a_glb_with_a_cached_table_opens_prepared() {
+    let (model, att) = fegltf::read_glb_with(glb()).expect("reads");
+    let mut blobs = fegltf::Blobs::new();
+    blobs.insert("prepared".into(), prepared().to_vec());
+    let bytes = fegltf::write_glb_full(&model, &att, &blobs).expect("writes");
+    let (back, att2, blobs2) = fegltf::read_glb_full(&bytes).expect("reads back");
+    assert_eq!(back, model);
+    assert_eq!(att2, att);
+    assert_eq!(blobs2, blobs);
+    let files: BTreeMap<String, Vec<u8>> = [("p.glb".to_string(), bytes)].into_iter().collect();
+    let mut s = Session::load("glb", files, "p.glb", None).expect("loads");
+    assert!(s.prepared(), "{}", s.info_json());
+    s.set_angle("knee_l.flexion", 35.0).expect("set");
+    s.pose().expect("pose");
+    let mut t = session();
+    t.set_angle("knee_l.flexion", 35.0).expect("set");
+    t.pose().expect("pose");
+    assert_eq!(s.positions(), t.positions());
+
+    // A cached table that does not fit (here: made for other node positions) is set aside with a
+    // warning, and the model still opens.
+    let mut moved = model.clone();
+    moved.nodes[0].pos[0] += 1.0;
+    let bytes = fegltf::write_glb_full(&moved, &att, &blobs).expect("writes");
+    let files: BTreeMap<String, Vec<u8>> = [("m.glb".to_string(), bytes)].into_iter().collect();
+    let s = Session::load("glb", files, "m.glb", None).expect("loads");
+    assert!(!s.prepared());
+    let info = json(&s.info_json());
+    let w = info["warnings"].to_string();
+    assert!(w.contains("cached blend table is not used"), "{w}");
 }

@@ -16,7 +16,12 @@ pub struct Loaded {
     /// The model's binding (`docs/binding.md`) as JSON: the FE-glTF's `extras.repose.binding`, or
     /// for a deck `NAME.binding.json` beside `NAME.k`; with where it came from.
     pub binding: Option<(serde_json::Value, String)>,
+    /// A blend table cached in the FE-glTF (`repose prepare`), used when it fits.
+    pub prepared: Option<Vec<u8>>,
 }
+
+/// The FE-glTF blob holding a cached blend table.
+pub const PREPARED_BLOB: &str = "prepared";
 
 /// The binding file beside a deck: `model.k` -> `model.binding.json`.
 pub fn sidecar_binding_path(deck: &Path) -> PathBuf {
@@ -78,10 +83,11 @@ pub fn load_with(path: &Path, follow_includes: bool) -> Result<Loaded> {
                 warnings: deck.warnings.clone(),
                 deck: Some(deck),
                 binding,
+                prepared: None,
             })
         }
         FileKind::Glb => {
-            let (model, attachments) = repose::io::fegltf::read_glb_with(&bytes)
+            let (model, attachments, mut blobs) = repose::io::fegltf::read_glb_full(&bytes)
                 .with_context(|| format!("{}", path.display()))?;
             let binding = attachments.get("binding").cloned();
             Ok(Loaded {
@@ -90,6 +96,7 @@ pub fn load_with(path: &Path, follow_includes: bool) -> Result<Loaded> {
                 warnings: Vec::new(),
                 binding: binding
                     .map(|b| (b, format!("{} (extras.repose.binding)", path.display()))),
+                prepared: blobs.remove(PREPARED_BLOB),
             })
         }
     }
@@ -121,6 +128,13 @@ fn write_files(out_dir: &Path, files: &[(PathBuf, Vec<u8>)], inputs: &[PathBuf])
         std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
+}
+
+/// Write one file, refusing to overwrite any input file.
+pub fn write_one(output: &Path, bytes: &[u8], inputs: &[PathBuf]) -> Result<()> {
+    let out_dir = output.parent().map(Path::to_path_buf).unwrap_or_default();
+    let name = PathBuf::from(output.file_name().context("the output has no file name")?);
+    write_files(&out_dir, &[(name, bytes.to_vec())], inputs)
 }
 
 /// Write a model to `output`, choosing the format by extension. A deck read from a keyword file is

@@ -117,6 +117,18 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Prepare a model's blend table once and write the model as FE-glTF with the table cached inside,
+    /// so that `repose pose` and the browser page open it ready to pose.
+    Prepare {
+        /// Input model (.k, .key, .dyn or .glb; default: the standard reference body).
+        model: Option<PathBuf>,
+        /// The binding file (default: NAME.binding.json beside a deck, extras.repose.binding in .glb).
+        #[arg(long)]
+        binding: Option<PathBuf>,
+        /// Output file (.glb).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Build the reference body from the Anny skin and rig (fetch them with scripts/fetch-anny.sh).
     Body {
         /// Mesh resolution: coarse (~30k nodes), standard (~150k), fine (~1M).
@@ -239,6 +251,11 @@ pub fn main() -> ExitCode {
             binding,
             output,
         }),
+        Command::Prepare {
+            model,
+            binding,
+            output,
+        } => pose::prepare(model.as_deref(), binding.as_deref(), &output),
         Command::Body {
             level,
             anny,

@@ -213,14 +213,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             bone_segments(&loaded.model, &nodes, &skeleton).0,
         )
     } else {
-        let positioner =
-            Positioner::prepare(&cat, &loaded.model, &binding, &PrepareOptions::default())
-                .with_context(|| {
-                    format!(
-                        "{}: preparing the soft-tissue smoothing",
-                        model_path.display()
-                    )
-                })?;
+        let positioner = positioner_of(&cat, &loaded, &binding, &model_path)?;
         let smoothed: usize = positioner
             .prepared
             .regions
@@ -279,6 +272,65 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     for p in written {
         println!("wrote {}", p.display());
     }
+    Ok(())
+}
+
+/// The positioner of a loaded model: from the blend table cached in it when that table fits, else
+/// prepared now.
+fn positioner_of(
+    cat: &Catalog,
+    loaded: &load::Loaded,
+    binding: &Binding,
+    model_path: &Path,
+) -> Result<Positioner> {
+    let options = PrepareOptions::default();
+    if let Some(bytes) = &loaded.prepared {
+        match Positioner::from_cache(cat, &loaded.model, binding, &options, bytes) {
+            Ok(p) => return Ok(p),
+            Err(e) => eprintln!(
+                "warning: {}: the cached blend table is not used ({e}); preparing again",
+                model_path.display()
+            ),
+        }
+    }
+    Positioner::prepare(cat, &loaded.model, binding, &options).with_context(|| {
+        format!(
+            "{}: preparing the soft-tissue smoothing",
+            model_path.display()
+        )
+    })
+}
+
+/// `repose prepare`: the model as FE-glTF with its blend table cached inside.
+pub fn prepare(model: Option<&Path>, binding: Option<&Path>, output: &Path) -> Result<()> {
+    if load::file_kind(output)? != load::FileKind::Glb {
+        bail!(
+            "{}: the prepared model is written as FE-glTF (.glb)",
+            output.display()
+        );
+    }
+    let cat = catalog()?;
+    let s = setup(model, binding)?;
+    let started = std::time::Instant::now();
+    let mut loaded = s.loaded;
+    loaded.prepared = None;
+    let p = positioner_of(&cat, &loaded, &s.binding, &s.model_path)?;
+    let secs = started.elapsed().as_secs_f64();
+    let mut attachments = repose::io::fegltf::Attachments::new();
+    attachments.insert("binding".into(), s.binding.to_value());
+    let mut blobs = repose::io::fegltf::Blobs::new();
+    blobs.insert(load::PREPARED_BLOB.into(), p.cache_bytes());
+    let bytes = repose::io::fegltf::write_glb_full(&loaded.model, &attachments, &blobs)?;
+    let inputs: Vec<PathBuf> = vec![s.model_path.clone()];
+    load::write_one(output, &bytes, &inputs)?;
+    let smoothed: usize = p.prepared.regions.iter().map(|r| r.nodes.len()).sum();
+    println!(
+        "prepared {} regions ({smoothed} soft-tissue nodes) in {secs:.2} s; wrote {} ({} bytes, table {} bytes)",
+        p.regions.len(),
+        output.display(),
+        bytes.len(),
+        blobs[load::PREPARED_BLOB].len()
+    );
     Ok(())
 }
 

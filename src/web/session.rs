@@ -75,7 +75,17 @@ fn posture_error(e: PostureError) -> String {
 }
 
 /// A model as read: the deck it came from (if any), its binding JSON, warnings.
-type ReadModel = (FeModel, Option<Deck>, Value, Source, Vec<String>);
+type ReadModel = (
+    FeModel,
+    Option<Deck>,
+    Value,
+    Source,
+    Vec<String>,
+    Option<Vec<u8>>,
+);
+
+/// The FE-glTF blob holding a cached blend table (`repose prepare` writes it).
+pub const PREPARED_BLOB: &str = "prepared";
 
 /// Files by name, as a deck is exported.
 pub type Files = Vec<(String, Vec<u8>)>;
@@ -103,10 +113,11 @@ fn read_model(
     };
     match kind {
         "glb" => {
-            let (model, attachments) =
-                fegltf::read_glb_with(bytes).map_err(|e| format!("{main}: {e}"))?;
+            let (model, attachments, mut blobs) =
+                fegltf::read_glb_full(bytes).map_err(|e| format!("{main}: {e}"))?;
             let b = own_binding(attachments.get("binding").cloned(), "it carries no binding")?;
-            Ok((model, None, b, Source::Glb, Vec::new()))
+            let cached = blobs.remove(PREPARED_BLOB);
+            Ok((model, None, b, Source::Glb, Vec::new(), cached))
         }
         "deck" => {
             let base = |p: &str| p.rsplit(['/', '\\']).next().unwrap_or(p).to_string();
@@ -137,7 +148,14 @@ fn read_model(
                 .map(|w| format!("{}:{}: {}", w.file, w.line, w.message))
                 .collect();
             let b = own_binding(None, "a deck needs a binding")?;
-            Ok((deck.model.clone(), Some(deck), b, Source::Deck, warnings))
+            Ok((
+                deck.model.clone(),
+                Some(deck),
+                b,
+                Source::Deck,
+                warnings,
+                None,
+            ))
         }
         other => Err(format!(
             "{main}: unknown model kind '{other}' (expected glb or deck)"
@@ -154,7 +172,7 @@ pub fn prepare_model(
     binding: Option<&str>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<u8>, String> {
-    let (model, _, b, _, _) = read_model(kind, &files, main, binding)?;
+    let (model, _, b, _, _, _) = read_model(kind, &files, main, binding)?;
     let binding = Binding::from_value(&b).map_err(|e| format!("binding: {e}"))?;
     let catalog = Catalog::builtin().map_err(|e| e.to_string())?;
     let p = Positioner::prepare_with_progress(
@@ -177,7 +195,7 @@ impl Session {
         main: &str,
         binding: Option<&str>,
     ) -> Result<Session, String> {
-        let (model, deck, binding_json, source, mut warnings) =
+        let (model, deck, binding_json, source, mut warnings, cached) =
             read_model(kind, &files, main, binding)?;
         let binding = Binding::from_value(&binding_json).map_err(|e| format!("binding: {e}"))?;
         let catalog = Catalog::builtin().map_err(|e| e.to_string())?;
@@ -221,7 +239,7 @@ impl Session {
         }
         let reference = model.positions();
         let pose = skeleton.forward_rad(&[]);
-        Ok(Session {
+        let mut s = Session {
             catalog,
             name: main.rsplit(['/', '\\']).next().unwrap_or(main).to_string(),
             model,
@@ -244,7 +262,15 @@ impl Session {
             topology,
             report: None,
             warnings,
-        })
+        };
+        if let Some(bytes) = cached {
+            // A table made for another binding or joint set is not an error: prepare again.
+            if let Err(e) = s.adopt_prepared(&bytes) {
+                s.warnings
+                    .push(format!("the cached blend table is not used: {e}"));
+            }
+        }
+        Ok(s)
     }
 
     pub fn info_json(&self) -> String {

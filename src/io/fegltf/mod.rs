@@ -16,9 +16,9 @@ mod read;
 mod surface;
 mod write;
 
-pub use read::{read_glb, read_glb_with};
+pub use read::{read_glb, read_glb_full, read_glb_with};
 pub use surface::{node_normals, part_surfaces, six_signed_volume, PartSurface};
-pub use write::{write_glb, write_glb_with};
+pub use write::{write_glb, write_glb_full, write_glb_with};
 
 use crate::model::{ElementKind, PartKind};
 
@@ -29,8 +29,13 @@ pub const FORMAT_VERSION: u64 = 1;
 /// `binding` of `docs/binding.md`, say. The keys of the model itself ([`MODEL_KEYS`]) are reserved.
 pub type Attachments = std::collections::BTreeMap<String, serde_json::Value>;
 
+/// Binary entries stored beside the model, each in a bufferView that `asset.extras.repose.blobs`
+/// names by key: the cached blend table (`prepared`), say.
+pub type Blobs = std::collections::BTreeMap<String, Vec<u8>>;
+
 /// The keys of `asset.extras.repose` that hold the model.
-pub const MODEL_KEYS: [&str; 10] = [
+pub const MODEL_KEYS: [&str; 11] = [
+    "blobs",
     "version",
     "title",
     "nodes",

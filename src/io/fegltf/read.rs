@@ -5,7 +5,9 @@ use std::borrow::Cow;
 use serde_json::Value;
 
 use super::json::At;
-use super::{glb, kind_from_code, plain, Attachments, FeGltfError, FORMAT_VERSION, MODEL_KEYS};
+use super::{
+    glb, kind_from_code, plain, Attachments, Blobs, FeGltfError, FORMAT_VERSION, MODEL_KEYS,
+};
 use crate::model::{
     Element, FeModel, Material, Node, NodeSet, Part, PartKind, PartSet, Section, SectionKind,
     VerbatimBlock,
@@ -79,6 +81,11 @@ pub fn read_glb(bytes: &[u8]) -> Result<FeModel, FeGltfError> {
 /// [`read_glb`], and the attachments stored beside the model: every key of `asset.extras.repose`
 /// that is not one of [`MODEL_KEYS`] (none for a plain glTF).
 pub fn read_glb_with(bytes: &[u8]) -> Result<(FeModel, Attachments), FeGltfError> {
+    read_glb_full(bytes).map(|(m, a, _)| (m, a))
+}
+
+/// [`read_glb_with`], and the binary blobs stored beside the model (`asset.extras.repose.blobs`).
+pub fn read_glb_full(bytes: &[u8]) -> Result<(FeModel, Attachments, Blobs), FeGltfError> {
     let container = glb::split(bytes)?;
     let value: Value = serde_json::from_slice(container.json)?;
     let doc = Doc::new(&value, container.bin);
@@ -88,7 +95,7 @@ pub fn read_glb_with(bytes: &[u8]) -> Result<(FeModel, Attachments), FeGltfError
         _ => None,
     };
     let Some(r) = repose else {
-        return Ok((plain::import(&doc)?, Attachments::new()));
+        return Ok((plain::import(&doc)?, Attachments::new(), Blobs::new()));
     };
     let model = read_repose(&doc, &r)?;
     let attachments =
@@ -98,7 +105,15 @@ pub fn read_glb_with(bytes: &[u8]) -> Result<(FeModel, Attachments), FeGltfError
             .filter(|(k, _)| !MODEL_KEYS.contains(&k.as_str()))
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect();
-    Ok((model, attachments))
+    let mut blobs = Blobs::new();
+    if let Some(b) = r.opt("blobs")? {
+        for (key, _) in b.v.as_object().into_iter().flatten() {
+            let path = format!("asset.extras.repose.blobs.{key}");
+            let view = b.get(key)?.u64()?;
+            blobs.insert(key.clone(), doc.view_bytes(&path, view)?.to_vec());
+        }
+    }
+    Ok((model, attachments, blobs))
 }
 
 /// `count` fixed-size records from the bufferView that `obj.key` names (absent when `count` is 0).

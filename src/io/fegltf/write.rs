@@ -4,7 +4,9 @@ use serde_json::{json, Map, Value};
 
 use super::json::f64_value;
 use super::surface::{node_normals, part_surfaces, PartSurface};
-use super::{glb, kind_code, kind_colour, Attachments, FeGltfError, FORMAT_VERSION, MODEL_KEYS};
+use super::{
+    glb, kind_code, kind_colour, Attachments, Blobs, FeGltfError, FORMAT_VERSION, MODEL_KEYS,
+};
 use crate::model::{FeModel, PartKind, SectionKind};
 
 const FLOAT: u32 = 5126;
@@ -354,6 +356,15 @@ pub fn write_glb(model: &FeModel) -> Result<Vec<u8>, FeGltfError> {
 /// [`write_glb`] with attachments stored beside the model in `asset.extras.repose` (for instance a
 /// `binding`). A key that is one of [`MODEL_KEYS`] is refused.
 pub fn write_glb_with(model: &FeModel, attachments: &Attachments) -> Result<Vec<u8>, FeGltfError> {
+    write_glb_full(model, attachments, &Blobs::new())
+}
+
+/// [`write_glb_with`] with binary `blobs` too, each in a bufferView of its own after the model's.
+pub fn write_glb_full(
+    model: &FeModel,
+    attachments: &Attachments,
+    blobs: &Blobs,
+) -> Result<Vec<u8>, FeGltfError> {
     if let Some(key) = attachments
         .keys()
         .find(|k| MODEL_KEYS.contains(&k.as_str()))
@@ -374,10 +385,17 @@ pub fn write_glb_with(model: &FeModel, attachments: &Attachments) -> Result<Vec<
     let mut bin = Bin::default();
     let display = display(model, &surfaces, &mut bin);
     let (nodes, elements) = fe_arrays(model, &mut bin);
+    let blob_views: serde_json::Map<String, Value> = blobs
+        .iter()
+        .filter_map(|(k, b)| bin.view(b, None).map(|v| (k.clone(), Value::from(v))))
+        .collect();
     bin.align();
     let mut repose = repose_json(model, nodes, elements, &display.part_mesh);
     if let Value::Object(o) = &mut repose {
         o.extend(attachments.iter().map(|(k, v)| (k.clone(), v.clone())));
+        if !blob_views.is_empty() {
+            o.insert("blobs".into(), Value::Object(blob_views));
+        }
     }
 
     // A root node turns the model frame (X anterior, Y left, Z up; mm) into glTF's (+Z the front of
