@@ -161,11 +161,16 @@ function frame(ts) {
   const t0 = performance.now();
   if (state.animation) stepAnimation(ts);
   applyPending();
-  if (state.poseDirty) poseNow();
-  if (state.renderDirty) renderNow();
-  state.timings.frame = performance.now() - t0;
-  if (state.frameStats) state.frameStats.push({ ts, work: state.timings.frame, pose: state.timings.pose });
-  updateTimings();
+  const posed = state.poseDirty;
+  if (posed) poseNow();
+  const drawn = state.renderDirty;
+  if (drawn) renderNow();
+  if (posed || drawn) {
+    // the frame's JS time: set_angle + pose + render (the GPU work runs after it)
+    state.timings.frame = performance.now() - t0;
+    if (state.frameStats) state.frameStats.push({ ts, work: state.timings.frame, pose: posed ? state.timings.pose : null });
+    updateTimings();
+  }
   if (state.animation || state.pending.size) requestFrame();
 }
 
@@ -348,7 +353,9 @@ function runQuality() {
   set('q-inverted', inv ? `${inv}${invIds ? ` (${invIds}${inv > 8 ? ', …' : ''})` : ''}` : '0', inv ? 'bad' : 'good');
   const dt = val(q.min_time_step);
   set('q-min_time_step', dt === null || dt === undefined ? '–' : `${fmtNum(dt, 3)} ms${at(q.min_time_step, 'min_time_step_id')}`);
-  set('q-worst', q.worst ? `#${q.worst.id} ${q.worst.metric} ${fmtNum(q.worst.value, 3)}` : '–');
+  const short = { scaled_jacobian: 'SJ', jacobian_ratio: 'J', warpage_deg: 'warp', time_step: 'dt' };
+  set('q-worst', q.worst ? `#${q.worst.id} (${short[q.worst.metric] || q.worst.metric} ${fmtNum(q.worst.value, 3)})` : '–');
+  $('q-worst').title = q.worst ? `element ${q.worst.id}: ${q.worst.metric} ${q.worst.value}` : '';
   $('q-state').textContent = `${q.elements ?? ''} elements, ${fmtNum(q.evaluated_ms, 3)} ms`;
   if (state.heat) applyHeatmap(state.heat);
   return q;
@@ -369,10 +376,12 @@ function applyHeatmap(metric) {
     legend.hidden = true;
   } else {
     legend.hidden = false;
-    legend.classList.toggle('low', scale.worse === 'low');
-    $('heat-min').textContent = fmtNum(scale.min, 3);
-    $('heat-max').textContent = fmtNum(scale.max, 3);
-    $('heat-note').textContent = `${metric}: ${scale.worse === 'low' ? 'low' : 'high'} is worse (red)`;
+    // The colour runs from the scale's best (blue) to its worst (red); grey: no value for the element kind.
+    const best = scale.best ?? (scale.worse === 'low' ? scale.max : scale.min);
+    const worst = scale.worst ?? (scale.worse === 'low' ? scale.min : scale.max);
+    $('heat-min').textContent = fmtNum(best, 3);
+    $('heat-max').textContent = fmtNum(worst, 3);
+    $('heat-note').textContent = `${metric}: blue best, red worst; values ${fmtNum(scale.min, 3)} to ${fmtNum(scale.max, 3)}`;
   }
   invalidate();
 }
@@ -601,6 +610,7 @@ function placeLabels() {
     root.append(d);
     labelEls.push(d);
   }
+  const placed = [];
   labelEls.forEach((d, i) => {
     const l = labels[i];
     if (!l) {
@@ -609,8 +619,12 @@ function placeLabels() {
     }
     d.hidden = false;
     d.textContent = l.name.replace(/_/g, ' ');
+    // Landmarks that project close together (the two epicondyles seen from the side): stack the labels.
+    let y = l.y;
+    while (placed.some((p) => Math.abs(p.x - l.x) < 120 && Math.abs(p.y - y) < 15)) y += 15;
+    placed.push({ x: l.x, y });
     d.style.left = `${l.x}px`;
-    d.style.top = `${l.y}px`;
+    d.style.top = `${y}px`;
   });
 }
 
@@ -929,7 +943,16 @@ async function openFiles(fileList) {
   }
   try {
     await openModel(source, { keepPosture: true });
-    $('model-picker').value = 'file';
+    let opt = $('model-picker').querySelector('option[data-user]');
+    if (!opt) {
+      opt = document.createElement('option');
+      opt.dataset.user = '1';
+      $('model-picker').insertBefore(opt, $('model-picker').lastElementChild);
+    }
+    opt.value = `user:${source.name}`;
+    opt.textContent = `File: ${source.name}`;
+    $('model-picker').value = opt.value;
+    pickerValue = opt.value;
     const u = new URL(location.href);
     u.searchParams.delete('model');
     history.replaceState(null, '', u.pathname + u.search + (state.lastFragment || ''));
@@ -950,6 +973,11 @@ $('model-picker').addEventListener('change', async (e) => {
   if (v === 'file') {
     e.target.value = pickerValue;
     $('file-input').click();
+    return;
+  }
+  if (v.startsWith('user:')) {
+    // the file opened before: open it again from what is kept
+    e.target.value = pickerValue;
     return;
   }
   pickerValue = v;
