@@ -1042,6 +1042,7 @@ window.repose = {
   nodePositions: () => state.handle.node_positions(),
   exportNodesK: () => state.handle.export_nodes_k(),
   exportGlb: () => state.handle.export_glb(),
+  exportDeck: () => state.handle.export_deck(),
   exportPosture: () => state.handle.export_posture(),
   exportQualityCsv: () => state.handle.export_quality_csv(),
   quality: () => JSON.parse(state.handle.quality()),

@@ -34,7 +34,13 @@ try {
         const t = await page.evaluate(() => window.repose.timings());
         const bench = await page.evaluate((n) => window.repose.benchSlider('knee_r.flexion', n, 0, 40), MOVES);
         const info = await page.evaluate(() => ({ nodes: window.repose.info().nodes, elements: window.repose.info().elements }));
-        const q = await page.evaluate(() => window.repose.quality().evaluated_ms);
+        // quality after a posture change (the page debounces it; here called at once)
+        const q = await page.evaluate(() => {
+          window.repose.setPosture({ 'knee_r.flexion': 10 });
+          const t = performance.now();
+          const r = window.repose.quality();
+          return { evaluated: r.evaluated_ms, call: performance.now() - t };
+        });
         const row = {
           model,
           backend: got,
@@ -47,7 +53,8 @@ try {
           pose_ms_median: median(bench.pose),
           frame_work_ms_median: median(bench.work),
           frame_interval_ms_median: median(bench.interval),
-          quality_ms: q,
+          quality_ms: q.evaluated,
+          quality_call_ms: q.call,
           console_errors: problems.length,
         };
         rows.push(row);

@@ -217,3 +217,135 @@ test('presets, mirror and the teaching panel', async () => {
   assert.deepEqual(problems, []);
   await context.close();
 });
+
+test('high-DPI: the canvas has device pixels and follows a window resize', async () => {
+  const context = await gpu.newContext({ viewport: { width: 1100, height: 720 }, deviceScaleFactor: 2 });
+  const page = await context.newPage();
+  const problems = [];
+  page.on('console', (m) => m.type() === 'error' && problems.push(m.text()));
+  page.on('pageerror', (e) => problems.push(e.message));
+  await page.goto(url());
+  await waitReady(page);
+  const size = () =>
+    page.evaluate(() => {
+      const c = document.getElementById('view');
+      return { w: c.width, h: c.height, cw: c.clientWidth, ch: c.clientHeight, dpr: devicePixelRatio };
+    });
+  let s = await size();
+  assert.equal(s.dpr, 2);
+  assert.ok(Math.abs(s.w - s.cw * 2) <= 2 && Math.abs(s.h - s.ch * 2) <= 2, `canvas ${s.w}x${s.h} for ${s.cw}x${s.ch} CSS px at DPR 2`);
+  await page.setViewportSize({ width: 900, height: 600 });
+  await page.waitForFunction((old) => document.getElementById('view').clientWidth !== old, s.cw);
+  await page.waitForFunction(() => {
+    const c = document.getElementById('view');
+    return Math.abs(c.width - c.clientWidth * 2) <= 2;
+  });
+  s = await size();
+  assert.ok(Math.abs(s.h - s.ch * 2) <= 2, `after resize: canvas ${s.w}x${s.h} for ${s.cw}x${s.ch}`);
+  await assertBody(page, 'webgpu-dpr2-resized.png');
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
+test('?model=<url of a .glb> loads that model', async () => {
+  const { page, context, problems } = await openPage(gpu, `${server.url}?model=${encodeURIComponent('models/coarse.glb')}#pose=elbow_r.flexion:45`);
+  await waitReady(page);
+  const info = await page.evaluate(() => window.repose.info());
+  assert.equal(info.nodes, 25036);
+  assert.equal((await page.evaluate(() => window.repose.posture())).angles['elbow_r.flexion'], 45);
+  assert.match(await page.locator('#model-picker').inputValue(), /coarse\.glb/);
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
+test('exports download: glb, *NODE, posture, quality CSV, PNG of the view', async () => {
+  const { page, context, problems } = await openPage(gpu, url('', '#pose=knee_l.flexion:25'));
+  await waitReady(page);
+  const grab = async (id) => {
+    const [dl] = await Promise.all([page.waitForEvent('download'), page.click(id)]);
+    const path = await dl.path();
+    return { name: dl.suggestedFilename(), bytes: readFileSync(path) };
+  };
+  const glb = await grab('#ex-glb');
+  assert.match(glb.name, /\.glb$/);
+  assert.ok(glb.bytes.equals(Buffer.from(await page.evaluate(() => Array.from(window.repose.exportGlb())))));
+  const k = await grab('#ex-k');
+  assert.equal(k.bytes.toString('utf8'), await page.evaluate(() => window.repose.exportNodesK()));
+  const posture = await grab('#ex-posture');
+  assert.deepEqual(JSON.parse(posture.bytes.toString('utf8')).angles, { 'knee_l.flexion': 25 });
+  const csv = await grab('#ex-csv');
+  const lines = csv.bytes.toString('utf8').trim().split('\n');
+  assert.match(lines[0], /scaled_jacobian/);
+  assert.equal(lines.length - 1, 28655, 'one row per element');
+  const png = await grab('#ex-png');
+  assert.match(png.name, /\.png$/);
+  saveArtifact('export-view.png', png.bytes);
+  const st = await pixelStats(page, png.bytes);
+  assert.ok(st.foreground > 0.03, `the exported PNG is blank (${st.foreground})`);
+  assert.equal(await page.locator('#ex-deck').isVisible(), false, 'no deck export for a glb');
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
+test('animate through range moves the motion and comes back', async () => {
+  const { page, context, problems } = await openPage(gpu, url());
+  await waitReady(page);
+  await page.locator('#m-wrist_r-radial_deviation').focus();
+  await page.click('#animate');
+  await page.waitForFunction(() => Math.abs(window.repose.posture().angles['wrist_r.radial_deviation'] ?? 0) > 5, null, { timeout: 20000 });
+  await page.waitForFunction(() => document.getElementById('animate').textContent.includes('Animate'), null, { timeout: 30000 });
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  assert.equal((await page.evaluate(() => window.repose.posture())).angles['wrist_r.radial_deviation'] ?? 0, 0);
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
+test('an LS-DYNA deck with an include and a binding opens; the whole-deck export equals `repose pose --deck`', async () => {
+  const { mkdtempSync, mkdirSync, writeFileSync, readdirSync } = await import('node:fs');
+  const dir = mkdtempSync(join(tmpdir(), 'repose-deck-'));
+  cli(['body', '--level', 'coarse', '-o', join(dir, 'body.k')]);
+  // Split the node block into an include under a sub-folder, as HBM decks do.
+  const lines = readFileSync(join(dir, 'body.k'), 'utf8').split('\n');
+  const s = lines.indexOf('*NODE');
+  let e = s + 1;
+  while (!lines[e].startsWith('*')) e++;
+  mkdirSync(join(dir, 'in', 'mesh'), { recursive: true });
+  writeFileSync(join(dir, 'in', 'main.k'), [...lines.slice(0, s), '*INCLUDE', 'mesh/nodes.k', ...lines.slice(e)].join('\n'));
+  writeFileSync(join(dir, 'in', 'mesh', 'nodes.k'), ['*KEYWORD', ...lines.slice(s, e), '*END', ''].join('\n'));
+  writeFileSync(join(dir, 'in', 'main.binding.json'), readFileSync(join(dir, 'body.binding.json')));
+  const pose = '#pose=knee_r.flexion:20,shoulder_l.abduction:30';
+  cli(['pose', join(dir, 'in', 'main.k'), '--posture', pose, '--deck', '-o', join(dir, 'out', 'main.k')]);
+  const cliFiles = {};
+  const walk = (d, prefix = '') => {
+    for (const f of readdirSync(d, { withFileTypes: true })) {
+      if (f.isDirectory()) walk(join(d, f.name), `${prefix}${f.name}/`);
+      else cliFiles[`${prefix}${f.name}`] = readFileSync(join(d, f.name));
+    }
+  };
+  walk(join(dir, 'out'));
+
+  const { page, context, problems } = await openPage(gpu, url('', pose));
+  await waitReady(page);
+  await page.locator('#file-input').setInputFiles([join(dir, 'in', 'main.k'), join(dir, 'in', 'mesh', 'nodes.k'), join(dir, 'in', 'main.binding.json')]);
+  await page.waitForFunction(() => /main\.k: ready/.test(document.getElementById('status').textContent), null, { timeout: 120000 });
+  assert.equal(await page.locator('#ex-deck').isVisible(), true);
+  assert.deepEqual((await page.evaluate(() => window.repose.posture())).angles, { 'knee_r.flexion': 20, 'shoulder_l.abduction': 30 });
+  const pageFiles = await page.evaluate(() => {
+    const out = {};
+    for (const [name, bytes] of window.repose.exportDeck()) {
+      let s = '';
+      for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+      out[name] = btoa(s);
+    }
+    return out;
+  });
+  assert.deepEqual(Object.keys(pageFiles).sort(), Object.keys(cliFiles).filter((n) => !n.endsWith('.json')).sort());
+  for (const [name, b64] of Object.entries(pageFiles)) {
+    assert.ok(Buffer.from(b64, 'base64').equals(cliFiles[name]), `${name} equals the CLI's`);
+  }
+  const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#ex-deck')]);
+  assert.match(dl.suggestedFilename(), /\.zip$/);
+  await canvasShot(page, 'deck-posed.png');
+  assert.deepEqual(problems, []);
+  await context.close();
+});
