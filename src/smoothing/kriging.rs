@@ -4,14 +4,17 @@
 //! `u(x) = Σ_i b_i K(|x - x_i|) + a0 + a·x`, with `[K + λI, P; Pᵀ, 0] [b; a] = [v; 0]`,
 //! `K(h) = h` (linear, the default) or `K(h) = h³` (cubic), λ the nugget (0: exact interpolation) and
 //! `P` the rows `[1 x y z]`. With λ = 0 this is scipy's `RBFInterpolator(kernel="linear" or "cubic",
-//! degree=1)`. The system is factored once (dense LU with partial pivoting) and solved for any number
-//! of value columns.
+//! degree=1)`. The system is factored once and solved for any number of value columns: on the null
+//! space of the drift (`b = Q2 c` with `Pᵀ Q2 = 0`, four Householder reflectors), where `Q2ᵀ K Q2` is
+//! definite for these kernels (negative for `K(h) = h`, positive for `h³`: they are conditionally
+//! definite), so a Cholesky factorisation of half the cost of LU does; dense LU with partial pivoting
+//! remains the fallback (a nugget can make the reduced matrix indefinite).
 //!
 //! Coordinates are centred and scaled to unit size inside, which keeps the system well conditioned
 //! at any model size and changes nothing: both kernels are homogeneous, the drift spans the same
 //! space, and the nugget is scaled with the kernel.
 
-use nalgebra::{DMatrix, LU};
+use nalgebra::{Cholesky, DMatrix, LU};
 use serde::{Deserialize, Serialize};
 
 /// The covariance `K(h)` of the kriging system.
@@ -75,7 +78,137 @@ pub struct Kriging {
     centre: [f64; 3],
     scale: f64,
     kernel: Kernel,
-    lu: LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    factor: Factor,
+}
+
+/// Four Householder reflectors `H_j = I - tau_j u_j u_jᵀ` (u_j zero above row j) with
+/// `H_3 H_2 H_1 H_0 P = [R; 0]`.
+struct Reflectors {
+    u: [Vec<f64>; 4],
+    tau: [f64; 4],
+}
+
+impl Reflectors {
+    /// Apply `Qᵀ = H_3 H_2 H_1 H_0` to the columns of `m` (n x c, column-major in nalgebra).
+    fn apply_qt(&self, m: &mut DMatrix<f64>) {
+        for j in 0..4 {
+            self.apply(j, m);
+        }
+    }
+
+    /// Apply `Q = H_0 H_1 H_2 H_3`.
+    fn apply_q(&self, m: &mut DMatrix<f64>) {
+        for j in (0..4).rev() {
+            self.apply(j, m);
+        }
+    }
+
+    fn apply(&self, j: usize, m: &mut DMatrix<f64>) {
+        let (u, tau) = (&self.u[j], self.tau[j]);
+        for mut col in m.column_iter_mut() {
+            let d: f64 = (j..u.len()).map(|i| u[i] * col[i]).sum();
+            let f = tau * d;
+            for i in j..u.len() {
+                col[i] -= f * u[i];
+            }
+        }
+    }
+}
+
+// One factor per region, never in bulk: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+enum Factor {
+    /// The reduced system on the drift's null space: `sign * Q2ᵀ K Q2 = L Lᵀ`, with `M12 = Q1ᵀ K Q2`
+    /// and `R` for the drift coefficients.
+    Null {
+        q: Reflectors,
+        chol: Cholesky<f64, nalgebra::Dyn>,
+        sign: f64,
+        m12: DMatrix<f64>,
+        r: nalgebra::Matrix4<f64>,
+    },
+    Lu(LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
+}
+
+/// The dual kriging matrix `[K + λI, P; Pᵀ, 0]` of scaled points.
+fn system_matrix(scaled: &[[f64; 3]], kernel: Kernel, nugget: f64) -> DMatrix<f64> {
+    let n = scaled.len();
+    let mut m = DMatrix::<f64>::zeros(n + 4, n + 4);
+    for i in 0..n {
+        for j in i..n {
+            let k = kernel.eval(dist(&scaled[i], &scaled[j]));
+            m[(i, j)] = k;
+            m[(j, i)] = k;
+        }
+        m[(i, i)] += nugget;
+        let p = [1.0, scaled[i][0], scaled[i][1], scaled[i][2]];
+        for (c, v) in p.into_iter().enumerate() {
+            m[(i, n + c)] = v;
+            m[(n + c, i)] = v;
+        }
+    }
+    m
+}
+
+/// Householder QR of the n x 4 drift matrix `P` (rows `[1 x y z]`): the reflectors and `R`.
+fn drift_qr(points: &[[f64; 3]]) -> (Reflectors, nalgebra::Matrix4<f64>) {
+    let n = points.len();
+    let mut p = DMatrix::<f64>::from_fn(n, 4, |i, c| if c == 0 { 1.0 } else { points[i][c - 1] });
+    let mut u: [Vec<f64>; 4] = Default::default();
+    let mut tau = [0.0; 4];
+    for j in 0..4 {
+        let norm = (j..n).map(|i| p[(i, j)] * p[(i, j)]).sum::<f64>().sqrt();
+        let mut v = vec![0.0; n];
+        for i in j..n {
+            v[i] = p[(i, j)];
+        }
+        let alpha = if v[j] >= 0.0 { -norm } else { norm };
+        v[j] -= alpha;
+        let vv: f64 = v.iter().map(|x| x * x).sum();
+        tau[j] = if vv > 0.0 { 2.0 / vv } else { 0.0 };
+        u[j] = v;
+        let h = Reflectors { u: u.clone(), tau };
+        h.apply(j, &mut p);
+    }
+    let r = nalgebra::Matrix4::from_fn(|i, c| if i <= c { p[(i, c)] } else { 0.0 });
+    (Reflectors { u, tau }, r)
+}
+
+/// Factor `[K P; Pᵀ 0]` on the null space of `Pᵀ` (see the module notes), or `None` when the reduced
+/// matrix is not definite or is badly conditioned (the caller falls back to LU).
+fn null_space_factor(k: &DMatrix<f64>, points: &[[f64; 3]]) -> Option<Factor> {
+    let n = points.len();
+    let (q, r) = drift_qr(points);
+    let rd: Vec<f64> = (0..4).map(|i| r[(i, i)].abs()).collect();
+    let rmax = rd.iter().cloned().fold(0.0, f64::max);
+    if rd.iter().any(|&d| d.is_nan() || d <= 1e-12 * rmax) {
+        return None;
+    }
+    // M = Qᵀ K Q (K symmetric: apply Qᵀ to the columns, transpose, again).
+    let mut m = k.clone();
+    q.apply_qt(&mut m);
+    m.transpose_mut();
+    q.apply_qt(&mut m);
+    let m22 = m.view((4, 4), (n - 4, n - 4));
+    let trace: f64 = (0..n - 4).map(|i| m22[(i, i)]).sum();
+    let sign = if trace < 0.0 { -1.0 } else { 1.0 };
+    let s = m22 * sign;
+    let chol = Cholesky::new(s)?;
+    let l = chol.l_dirty();
+    let d: Vec<f64> = (0..n - 4).map(|i| l[(i, i)] * l[(i, i)]).collect();
+    let max = d.iter().cloned().fold(0.0, f64::max);
+    let min = d.iter().cloned().fold(f64::INFINITY, f64::min);
+    if min.is_nan() || min <= 0.0 || max / min > 1e13 {
+        return None;
+    }
+    let m12 = m.view((0, 4), (4, n - 4)).into_owned();
+    Some(Factor::Null {
+        q,
+        chol,
+        sign,
+        m12,
+        r,
+    })
 }
 
 /// The weights of one fit: `b` (n x m, row-major) and the drift `a` (4 x m, row-major) for `m`
@@ -136,36 +269,29 @@ impl Kriging {
         check_coplanar(&scaled)?;
         let nugget = nugget / scale.powi(kernel.power());
         let size = n + 4;
-        let mut m = DMatrix::<f64>::zeros(size, size);
-        for i in 0..n {
-            for j in i..n {
-                let k = kernel.eval(dist(&scaled[i], &scaled[j]));
-                m[(i, j)] = k;
-                m[(j, i)] = k;
+        let m = system_matrix(&scaled, kernel, nugget);
+        let factor = match null_space_factor(&m.view((0, 0), (n, n)).into_owned(), &scaled) {
+            Some(f) => f,
+            None => {
+                let lu = m.lu();
+                let u = lu.u();
+                let diag: Vec<f64> = (0..size).map(|i| u[(i, i)].abs()).collect();
+                let max = diag.iter().cloned().fold(0.0, f64::max);
+                let min = diag.iter().cloned().fold(f64::INFINITY, f64::min);
+                if min.is_nan() || min <= 0.0 || max / min > 1e13 {
+                    return Err(KrigingError::Singular {
+                        ratio: if min > 0.0 { max / min } else { f64::INFINITY },
+                    });
+                }
+                Factor::Lu(lu)
             }
-            m[(i, i)] += nugget;
-            let p = [1.0, scaled[i][0], scaled[i][1], scaled[i][2]];
-            for (c, v) in p.into_iter().enumerate() {
-                m[(i, n + c)] = v;
-                m[(n + c, i)] = v;
-            }
-        }
-        let lu = m.lu();
-        let u = lu.u();
-        let diag: Vec<f64> = (0..size).map(|i| u[(i, i)].abs()).collect();
-        let max = diag.iter().cloned().fold(0.0, f64::max);
-        let min = diag.iter().cloned().fold(f64::INFINITY, f64::min);
-        if min.is_nan() || min <= 0.0 || max / min > 1e13 {
-            return Err(KrigingError::Singular {
-                ratio: if min > 0.0 { max / min } else { f64::INFINITY },
-            });
-        }
+        };
         Ok(Kriging {
             points: scaled,
             centre,
             scale,
             kernel,
-            lu,
+            factor,
         })
     }
 
@@ -199,15 +325,45 @@ impl Kriging {
                 got: values.len() / columns.max(1),
             });
         }
-        let mut rhs = DMatrix::<f64>::zeros(n + 4, columns);
-        for i in 0..n {
-            for c in 0..columns {
-                rhs[(i, c)] = values[i * columns + c];
+        let sol = match &self.factor {
+            Factor::Lu(lu) => {
+                let mut rhs = DMatrix::<f64>::zeros(n + 4, columns);
+                for i in 0..n {
+                    for c in 0..columns {
+                        rhs[(i, c)] = values[i * columns + c];
+                    }
+                }
+                lu.solve(&rhs).ok_or(KrigingError::Singular {
+                    ratio: f64::INFINITY,
+                })?
             }
-        }
-        let sol = self.lu.solve(&rhs).ok_or(KrigingError::Singular {
-            ratio: f64::INFINITY,
-        })?;
+            Factor::Null {
+                q,
+                chol,
+                sign,
+                m12,
+                r,
+            } => {
+                // W = Qᵀ V; c = (Q2ᵀ K Q2)⁻¹ W2; b = Q [0; c]; a = R⁻¹ (W1 - M12 c).
+                let mut w = DMatrix::<f64>::from_fn(n, columns, |i, c| values[i * columns + c]);
+                q.apply_qt(&mut w);
+                let w2 = w.view((4, 0), (n - 4, columns)).into_owned();
+                let c = chol.solve(&w2) * *sign;
+                let w1 = w.view((0, 0), (4, columns)) - m12 * &c;
+                let a = r
+                    .solve_upper_triangular(&w1)
+                    .ok_or(KrigingError::Singular {
+                        ratio: f64::INFINITY,
+                    })?;
+                let mut b = DMatrix::<f64>::zeros(n, columns);
+                b.view_mut((4, 0), (n - 4, columns)).copy_from(&c);
+                q.apply_q(&mut b);
+                let mut sol = DMatrix::<f64>::zeros(n + 4, columns);
+                sol.view_mut((0, 0), (n, columns)).copy_from(&b);
+                sol.view_mut((n, 0), (4, columns)).copy_from(&a);
+                sol
+            }
+        };
         let mut b = vec![0.0; n * columns];
         let mut a = vec![0.0; 4 * columns];
         for c in 0..columns {
@@ -347,6 +503,40 @@ mod tests {
         (0..n)
             .map(|_| [next() * 100.0, next() * 80.0 - 40.0, next() * 60.0 + 500.0])
             .collect()
+    }
+
+    #[test]
+    fn null_space_cholesky_equals_the_full_lu_solve() {
+        let pts = cloud(300, 11);
+        let vals: Vec<f64> = (0..300 * 3)
+            .map(|i| ((i * 37) % 101) as f64 / 10.0 - 5.0)
+            .collect();
+        for kernel in [Kernel::Linear, Kernel::Cubic] {
+            let k = Kriging::new(&pts, kernel, 0.0).expect("factors");
+            assert!(matches!(k.factor, Factor::Null { .. }), "{kernel:?}");
+            let lu = Kriging {
+                factor: Factor::Lu(system_matrix(&k.points, kernel, 0.0).lu()),
+                points: k.points.clone(),
+                ..k
+            };
+            let k = Kriging::new(&pts, kernel, 0.0).expect("factors");
+            let (f1, f2) = (
+                k.fit(&vals, 3).expect("fit"),
+                lu.fit(&vals, 3).expect("fit"),
+            );
+            for x in cloud(50, 5) {
+                let (a, b) = (k.eval(&f1, &x), lu.eval(&f2, &x));
+                for (p, q) in a.iter().zip(&b) {
+                    assert!(
+                        (p - q).abs() < 1e-8 * (1.0 + q.abs()),
+                        "{kernel:?}: {p} vs {q}"
+                    );
+                }
+            }
+        }
+        // A nugget that makes the reduced matrix indefinite falls back to LU and still solves.
+        let k = Kriging::new(&pts, Kernel::Linear, 1e3).expect("factors");
+        assert!(k.fit(&vals, 3).is_ok());
     }
 
     #[test]
