@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every check CI runs: formatting, clippy with warnings denied, all native tests, the wasm32
-# build of the library. Installs what it needs when it is missing (the wasm32 target, scipy for the
-# kriging oracle, the Node packages of package-lock.json).
+# build of the library and the browser tests of the viewer (headless Debian Chromium). Installs what
+# it needs when it is missing (the wasm32 target, scipy for the kriging oracle, the Node packages of
+# package-lock.json; scripts/web.sh installs wasm-bindgen-cli 0.2.130 and Debian chromium).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -24,6 +25,8 @@ step "cargo fmt --check"
 cargo fmt --all -- --check
 step "cargo clippy (warnings denied)"
 cargo clippy --all-targets --locked -- -D warnings
+step "cargo clippy, wasm32 (the browser boundary and renderer; warnings denied)"
+cargo clippy --lib --locked --target wasm32-unknown-unknown -- -D warnings
 step "cargo test"
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
@@ -33,5 +36,11 @@ passed=${counts% *}
 failed=${counts#* }
 step "wasm32 build of the library"
 cargo build --lib --locked --target wasm32-unknown-unknown
+step "browser tests (scripts/web.sh test)"
+blog=$(mktemp)
+trap 'rm -f "$log" "$blog"' EXIT
+scripts/web.sh test 2>&1 | tee "$blog"
+bpassed=$(awk '/^# pass / { print $3 }' "$blog" | tail -1)
+bfailed=$(awk '/^# fail / { print $3 }' "$blog" | tail -1)
 step "all checks passed"
-echo "tests: ${passed:-0} passed, ${failed:-0} failed"
+echo "tests: $(( ${passed:-0} + ${bpassed:-0} )) passed, $(( ${failed:-0} + ${bfailed:-0} )) failed (native ${passed:-0}, browser ${bpassed:-0})"
