@@ -14,7 +14,7 @@ use glam::{Mat4, Vec3, Vec4};
 const FOV_Y_RAD: f32 = 30.0 * std::f32::consts::PI / 180.0;
 /// Radians of orbit per CSS pixel of drag.
 const ORBIT_RAD_PER_PX: f32 = 0.008;
-/// Margin around the fitted sphere (1 = the sphere touches the viewport's shorter side).
+/// Margin around fitted spheres and boxes (1 = touching the viewport's edge).
 const FIT_MARGIN: f32 = 1.08;
 
 /// The five standard views of the viewer's toolbar.
@@ -220,9 +220,28 @@ impl Camera {
             return;
         }
         let radius = (0.5 * (hi - lo).length()).max(1.0);
-        self.target = 0.5 * (lo + hi);
+        let centre = 0.5 * (lo + hi);
+        self.target = centre;
         self.scene_radius_mm = radius;
-        self.distance_mm = self.distance_for_radius(radius);
+        // The nearest eye distance at which every corner lies inside the frustum (with the margin): a
+        // corner at (x right, y up, z toward the eye) from the centre needs d >= z + |x| / tan(half fov x),
+        // and likewise for y. Never closer than the sphere's radius, so the eye stays outside the box.
+        let tan_y = (FOV_Y_RAD * 0.5).tan() / FIT_MARGIN;
+        let tan_x = tan_y * self.aspect();
+        let (right, up, back) = (self.right_dir(), self.up_dir(), self.back_dir());
+        let mut distance = radius * 1.01;
+        for i in 0..8 {
+            let corner = Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            ) - centre;
+            let z = corner.dot(back);
+            distance = distance
+                .max(z + corner.dot(right).abs() / tan_x)
+                .max(z + corner.dot(up).abs() / tan_y);
+        }
+        self.distance_mm = distance;
     }
 
     /// Centres `centre` (mm) and moves the eye so that a sphere of `radius_mm` fills the view; keeps the
@@ -374,10 +393,18 @@ mod tests {
                 c.set_view(view);
                 c.orbit(23.0, 17.0);
                 c.fit(BODY_MIN, BODY_MAX);
+                let mut extent = 0.0f32;
                 for p in corners(BODY_MIN, BODY_MAX) {
                     let s = c.project(p);
-                    assert!(s.is_some(), "{w}x{h} {view:?}: corner {p:?} outside");
+                    let [x, y] =
+                        s.unwrap_or_else(|| panic!("{w}x{h} {view:?}: corner {p:?} outside"));
+                    extent = extent.max((x / w - 0.5).abs().max((y / h - 0.5).abs()) * 2.0);
                 }
+                // Tight: the box reaches the margin on some side.
+                assert!(
+                    extent > 0.85,
+                    "{w}x{h} {view:?}: the box spans only {extent}"
+                );
             }
         }
     }

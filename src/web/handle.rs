@@ -415,7 +415,7 @@ impl WebHandle {
         match self.session_mut()?.worst() {
             Some((j, centre, size)) => {
                 self.camera
-                    .look_at(to_f32(centre), (size as f32 * 4.0).max(20.0));
+                    .look_at(to_f32(centre), (size as f32 * 6.0).max(20.0));
                 self.marker = Some((centre, size));
                 self.refresh_overlay();
                 Ok(j)

@@ -93,7 +93,7 @@ pub struct Renderer {
     queue: wgpu::Queue,
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
-    /// Format the frame is rendered through (sRGB).
+    /// Format the frame is rendered through.
     view_format: wgpu::TextureFormat,
     backend: wgpu::Backend,
     sample_count: u32,
@@ -115,6 +115,8 @@ pub struct Renderer {
     lines: wgpu::Buffer,
     line_vertices: u32,
     heat_on: bool,
+    /// The target is linear: the shaders write sRGB-encoded values.
+    encode_srgb: bool,
     mode: Mode,
     draws_dirty: bool,
     targets: Targets,
@@ -180,7 +182,8 @@ impl Renderer {
             })
             .await
             .map_err(|e| format!("no graphics adapter (WebGPU or WebGL2): {e}"))?;
-        let backend = adapter.get_info().backend;
+        let info = adapter.get_info();
+        let backend = info.backend;
         let base_limits = if backend == wgpu::Backend::Gl {
             wgpu::Limits::downlevel_webgl2_defaults()
         } else {
@@ -216,13 +219,24 @@ impl Renderer {
         }
 
         let caps = surface.get_capabilities(&adapter);
-        // WebGL2 offers an sRGB surface; WebGPU canvases only linear formats, rendered through an sRGB
-        // view so that both backends give the same colours.
-        let srgb = caps.formats.iter().copied().find(|f| f.is_srgb());
-        let base = srgb
+        // An 8-bit linear format, written sRGB-encoded by the shader: the same colours on both
+        // backends, with and without MSAA (an MSAA resolve into the sRGB view of a WebGPU canvas
+        // texture skips the encoding in Chromium's SwiftShader). Only an sRGB format where no linear one
+        // is offered.
+        let base = caps
+            .formats
+            .iter()
+            .copied()
+            .find(|f| {
+                matches!(
+                    f,
+                    wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Bgra8Unorm
+                )
+            })
             .or_else(|| caps.formats.first().copied())
             .ok_or("the canvas surface offers no format")?;
-        let view_format = base.add_srgb_suffix();
+        let view_format = base;
+        let encode_srgb = !base.is_srgb();
         let limits = device.limits();
         let max_dimension = limits.max_texture_dimension_2d;
         let (width, height) = (
@@ -243,11 +257,7 @@ impl Renderer {
             present_mode: wgpu::PresentMode::Fifo,
             desired_maximum_frame_latency: 2,
             alpha_mode,
-            view_formats: if view_format == base {
-                vec![]
-            } else {
-                vec![view_format]
-            },
+            view_formats: vec![],
         };
         surface.configure(&device, &config);
 
@@ -257,7 +267,9 @@ impl Renderer {
                 .flags
                 .sample_count_supported(4)
         };
-        let sample_count = if msaa_ok(view_format) && msaa_ok(DEPTH_FORMAT) {
+        // 4x MSAA on GPUs; none on software rasterisers (SwiftShader: three times the frame time).
+        let software = info.device_type == wgpu::DeviceType::Cpu;
+        let sample_count = if !software && msaa_ok(view_format) && msaa_ok(DEPTH_FORMAT) {
             4
         } else {
             1
@@ -354,6 +366,7 @@ impl Renderer {
             lines,
             line_vertices: 0,
             heat_on: false,
+            encode_srgb,
             mode: Mode::Normal,
             draws_dirty: true,
             targets,
@@ -667,7 +680,8 @@ impl Renderer {
             &[camera.eye.x, camera.eye.y, camera.eye.z, 1.0],
         );
         let heat = if self.heat_on { 1.0 } else { 0.0 };
-        push_f32s(&mut self.scratch, &[heat, AMBIENT, 0.0, 0.0]);
+        let encode = if self.encode_srgb { 1.0 } else { 0.0 };
+        push_f32s(&mut self.scratch, &[heat, AMBIENT, encode, 0.0]);
         self.queue.write_buffer(&self.globals, 0, &self.scratch);
     }
 
@@ -699,7 +713,14 @@ impl Renderer {
                 label: Some("repose frame"),
             });
         {
-            let [r, g, b] = BACKGROUND_SRGB.map(|c| f64::from(srgb_to_linear(c)));
+            // Clear values are stored as given: sRGB into a linear target, linear into an sRGB one.
+            let [r, g, b] = BACKGROUND_SRGB.map(|c| {
+                f64::from(if self.encode_srgb {
+                    c
+                } else {
+                    srgb_to_linear(c)
+                })
+            });
             let (target, resolve) = match &self.targets.msaa {
                 Some(msaa) => (msaa, Some(&view)),
                 None => (&view, None),

@@ -5,7 +5,8 @@ struct Globals {
     clip_from_world: mat4x4<f32>,
     // xyz: eye position (mm).
     eye: vec4<f32>,
-    // x: 1 when the heat map replaces part colours; y: ambient light fraction.
+    // x: 1 when the heat map replaces part colours; y: ambient light fraction; z: 1 when the target is
+    // linear and the shader writes sRGB-encoded values.
     params: vec4<f32>,
 };
 
@@ -36,6 +37,21 @@ fn srgb_to_linear(c: vec3<f32>) -> vec3<f32> {
     let lo = c / 12.92;
     let hi = pow((c + vec3<f32>(0.055)) / 1.055, vec3<f32>(2.4));
     return select(hi, lo, c <= vec3<f32>(0.04045));
+}
+
+fn linear_to_srgb(c: vec3<f32>) -> vec3<f32> {
+    let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
+    let lo = x * 12.92;
+    let hi = 1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - vec3<f32>(0.055);
+    return select(hi, lo, x <= vec3<f32>(0.0031308));
+}
+
+// What the target stores for a linear colour.
+fn output(linear: vec4<f32>) -> vec4<f32> {
+    if globals.params.z > 0.5 {
+        return vec4<f32>(linear_to_srgb(linear.rgb), linear.a);
+    }
+    return linear;
 }
 
 // 0 good (blue) -> green -> yellow -> 1 worst (red), in sRGB.
@@ -80,7 +96,7 @@ fn fs_surface(in: SurfaceOut) -> @location(0) vec4<f32> {
     let diffuse = max(dot(n, to_eye), 0.0);
     let specular = 0.08 * pow(diffuse, 40.0);
     let rgb = base * (ambient + (1.0 - ambient) * diffuse) + vec3<f32>(specular);
-    return vec4<f32>(rgb, draw.color.a);
+    return output(vec4<f32>(rgb, draw.color.a));
 }
 
 struct LineOut {
@@ -98,5 +114,5 @@ fn vs_line(@location(0) position: vec3<f32>, @location(1) color: vec4<f32>) -> L
 
 @fragment
 fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
-    return in.color;
+    return output(in.color);
 }
