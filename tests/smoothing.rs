@@ -257,6 +257,79 @@ mod limb {
         );
     }
 
+    /// A region with more control points than one dense solve takes is covered by overlapping boxes
+    /// blended by a partition of unity: still exact for rigid motions and at the bones, smooth, and
+    /// close to the single dense solve.
+    #[test]
+    fn partition_of_unity_boxes_keep_the_exactness_properties() {
+        let l = limb();
+        let dense = PrepareOptions::default();
+        let boxed = PrepareOptions {
+            dense_limit: 200,
+            ..PrepareOptions::default()
+        };
+        let pd = prepare(&l.positions, &l.bone, 2, &region(), &dense).expect("dense");
+        let pb = prepare(&l.positions, &l.bone, 2, &region(), &boxed).expect("boxes");
+        let controls = pb.regions[0].control_points.len();
+        assert!(
+            controls > 2 * boxed.dense_limit,
+            "{controls} control points"
+        );
+        // Identity and a common rigid motion: exact.
+        let same = pb.table.pose(&[IDENTITY, IDENTITY]).expect("poses");
+        assert!(same
+            .iter()
+            .zip(&l.positions)
+            .all(|(a, b)| close(a, b, 1e-9)));
+        let mut t = knee(25.0);
+        t[1][3] = 7.0;
+        let moved = pb.table.pose(&[t, t]).expect("poses");
+        assert!(moved
+            .iter()
+            .zip(&l.positions)
+            .all(|(a, b)| close(a, &apply(&t, b), 1e-9)));
+        // Bent: bones rigid; the region near the dense solve and as smooth as it.
+        let t = [IDENTITY, knee(40.0)];
+        let (a, b) = (
+            pd.table.pose(&t).expect("dense"),
+            pb.table.pose(&t).expect("boxes"),
+        );
+        let dist =
+            |p: &[f64; 3], q: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt();
+        let (mut worst, mut moved): (f64, f64) = (0.0, 0.0);
+        for (i, x) in l.positions.iter().enumerate() {
+            if l.bone[i].is_some() {
+                assert!(close(&b[i], &apply(&t[pb.home[i] as usize], x), 1e-9));
+            }
+            worst = worst.max(dist(&a[i], &b[i]));
+            moved = moved.max(dist(&a[i], x));
+        }
+        // Local solves see fewer control points than the global one, so they differ most in the
+        // middle of the region, far from every control point; a sixth of the largest motion here.
+        assert!(
+            worst < moved / 6.0,
+            "boxes differ from the dense solve by {worst:.2} mm (nodes move up to {moved:.1} mm)"
+        );
+        let per_layer = l.positions.len() / 61;
+        let roughness = |p: &[[f64; 3]]| {
+            let mut m: f64 = 0.0;
+            for i in 0..l.positions.len() - per_layer {
+                let j = i + per_layer;
+                if l.bone[i].is_none() && l.bone[j].is_none() {
+                    let di = [0, 1, 2].map(|k| p[i][k] - l.positions[i][k]);
+                    let dj = [0, 1, 2].map(|k| p[j][k] - l.positions[j][k]);
+                    m = m.max(dist(&di, &dj));
+                }
+            }
+            m
+        };
+        let (rd, rb) = (roughness(&a), roughness(&b));
+        assert!(
+            rb <= rd * 1.25,
+            "largest displacement change between layers: boxes {rb:.2} mm, dense {rd:.2} mm"
+        );
+    }
+
     #[test]
     fn coincident_nodes_stay_coincident() {
         let mut l = limb();

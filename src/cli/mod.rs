@@ -95,6 +95,8 @@ enum Command {
         /// Output file: .glb, or .k/.key/.dyn (the `*NODE` include with the original ids; see --deck).
         #[arg(short, long)]
         output: PathBuf,
+        #[command(flatten)]
+        smoothing: pose::SmoothingArgs,
     },
     /// Write one joint region's kriging problem and repose's answer as JSON, for independent
     /// checking (scripts/explain_check.py compares it with scipy).
@@ -116,6 +118,8 @@ enum Command {
         /// Output JSON file.
         #[arg(short, long)]
         output: PathBuf,
+        #[command(flatten)]
+        smoothing: pose::SmoothingArgs,
     },
     /// Prepare a model's blend table once and write the model as FE-glTF with the table cached inside,
     /// so that `repose pose` and the browser page open it ready to pose.
@@ -128,6 +132,8 @@ enum Command {
         /// Output file (.glb).
         #[arg(short, long)]
         output: PathBuf,
+        #[command(flatten)]
+        smoothing: pose::SmoothingArgs,
     },
     /// Build the reference body from the Anny skin and rig (fetch them with scripts/fetch-anny.sh).
     Body {
@@ -224,6 +230,7 @@ pub fn main() -> ExitCode {
             deck,
             binding,
             output,
+            smoothing,
         } => pose::pose(pose::PoseArgs {
             model,
             set,
@@ -235,6 +242,7 @@ pub fn main() -> ExitCode {
             deck,
             binding,
             output,
+            smoothing,
         }),
         Command::Explain {
             model,
@@ -243,6 +251,7 @@ pub fn main() -> ExitCode {
             posture,
             binding,
             output,
+            smoothing,
         } => pose::explain(pose::ExplainArgs {
             model,
             joint,
@@ -250,12 +259,14 @@ pub fn main() -> ExitCode {
             posture,
             binding,
             output,
+            smoothing,
         }),
         Command::Prepare {
             model,
             binding,
             output,
-        } => pose::prepare(model.as_deref(), binding.as_deref(), &output),
+            smoothing,
+        } => pose::prepare(model.as_deref(), binding.as_deref(), &output, &smoothing),
         Command::Body {
             level,
             anny,

@@ -116,6 +116,31 @@ pub fn posture_check(file: &str) -> Result<()> {
     Ok(())
 }
 
+/// How the soft tissue is prepared (shared by pose, prepare, sweep and explain).
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct SmoothingArgs {
+    /// Control points per joint region after decimation. Up to 1000 a region is one dense kriging
+    /// solve; above, it is covered by overlapping boxes of at most 1000 control points blended by a
+    /// partition of unity (slower to prepare, closer to the bones' surfaces).
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub control_points: usize,
+}
+
+impl SmoothingArgs {
+    pub fn options(&self) -> Result<PrepareOptions> {
+        if self.control_points < 8 {
+            bail!(
+                "--control-points {}: at least 8 are needed for a kriging solve with a linear drift",
+                self.control_points
+            );
+        }
+        Ok(PrepareOptions {
+            max_control_points: self.control_points,
+            ..PrepareOptions::default()
+        })
+    }
+}
+
 pub struct PoseArgs {
     pub model: Option<PathBuf>,
     pub set: Vec<String>,
@@ -127,6 +152,7 @@ pub struct PoseArgs {
     pub deck: bool,
     pub binding: Option<PathBuf>,
     pub output: PathBuf,
+    pub smoothing: SmoothingArgs,
 }
 
 /// A model loaded for posing, with its binding.
@@ -213,7 +239,13 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             bone_segments(&loaded.model, &nodes, &skeleton).0,
         )
     } else {
-        let positioner = positioner_of(&cat, &loaded, &binding, &model_path)?;
+        let positioner = positioner_of(
+            &cat,
+            &loaded,
+            &binding,
+            &model_path,
+            &args.smoothing.options()?,
+        )?;
         let smoothed: usize = positioner
             .prepared
             .regions
@@ -282,10 +314,10 @@ fn positioner_of(
     loaded: &load::Loaded,
     binding: &Binding,
     model_path: &Path,
+    options: &PrepareOptions,
 ) -> Result<Positioner> {
-    let options = PrepareOptions::default();
     if let Some(bytes) = &loaded.prepared {
-        match Positioner::from_cache(cat, &loaded.model, binding, &options, bytes) {
+        match Positioner::from_cache(cat, &loaded.model, binding, options, bytes) {
             Ok(p) => return Ok(p),
             Err(e) => eprintln!(
                 "warning: {}: the cached blend table is not used ({e}); preparing again",
@@ -293,7 +325,7 @@ fn positioner_of(
             ),
         }
     }
-    Positioner::prepare(cat, &loaded.model, binding, &options).with_context(|| {
+    Positioner::prepare(cat, &loaded.model, binding, options).with_context(|| {
         format!(
             "{}: preparing the soft-tissue smoothing",
             model_path.display()
@@ -302,7 +334,12 @@ fn positioner_of(
 }
 
 /// `repose prepare`: the model as FE-glTF with its blend table cached inside.
-pub fn prepare(model: Option<&Path>, binding: Option<&Path>, output: &Path) -> Result<()> {
+pub fn prepare(
+    model: Option<&Path>,
+    binding: Option<&Path>,
+    output: &Path,
+    smoothing: &SmoothingArgs,
+) -> Result<()> {
     if load::file_kind(output)? != load::FileKind::Glb {
         bail!(
             "{}: the prepared model is written as FE-glTF (.glb)",
@@ -314,7 +351,13 @@ pub fn prepare(model: Option<&Path>, binding: Option<&Path>, output: &Path) -> R
     let started = std::time::Instant::now();
     let mut loaded = s.loaded;
     loaded.prepared = None;
-    let p = positioner_of(&cat, &loaded, &s.binding, &s.model_path)?;
+    let p = positioner_of(
+        &cat,
+        &loaded,
+        &s.binding,
+        &s.model_path,
+        &smoothing.options()?,
+    )?;
     let secs = started.elapsed().as_secs_f64();
     let mut attachments = repose::io::fegltf::Attachments::new();
     attachments.insert("binding".into(), s.binding.to_value());
@@ -386,6 +429,7 @@ pub struct ExplainArgs {
     pub posture: Option<String>,
     pub binding: Option<PathBuf>,
     pub output: PathBuf,
+    pub smoothing: SmoothingArgs,
 }
 
 /// `repose explain`: one joint region's kriging problem and repose's answer, as JSON, for checking
@@ -394,7 +438,7 @@ pub fn explain(args: ExplainArgs) -> Result<()> {
     let cat = catalog()?;
     let posture = posture_of(&cat, args.posture.as_deref(), &args.set, false)?;
     let s = setup(args.model.as_deref(), args.binding.as_deref())?;
-    let options = PrepareOptions::default();
+    let options = args.smoothing.options()?;
     let positioner = Positioner::prepare(&cat, &s.loaded.model, &s.binding, &options)
         .with_context(|| {
             format!(

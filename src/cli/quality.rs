@@ -7,7 +7,7 @@ use clap::Args;
 use repose::kinematics::{apply_rigid, Posture, Skeleton};
 use repose::model::Topology;
 use repose::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
-use repose::smoothing::{Blend, Positioner, PrepareOptions};
+use repose::smoothing::{Blend, Positioner};
 use repose::FeModel;
 
 /// `repose quality MODEL [--json | --csv FILE]`: mesh quality and explicit time step.
@@ -82,6 +82,8 @@ pub struct SweepArgs {
     /// The rotation-aware blend instead of plain kriging (see `repose pose --rotation-aware`).
     #[arg(long, conflicts_with = "rigid_only")]
     pub rotation_aware: bool,
+    #[command(flatten)]
+    pub smoothing: super::pose::SmoothingArgs,
 }
 
 /// Evaluate `model` and print the summary (or JSON); write the CSV if asked.
@@ -173,7 +175,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             ))
         })
     } else {
-        let positioner = Positioner::prepare(&cat, model, &s.binding, &PrepareOptions::default())
+        let positioner = Positioner::prepare(&cat, model, &s.binding, &args.smoothing.options()?)
             .with_context(|| {
             format!(
                 "{}: preparing the soft-tissue smoothing",

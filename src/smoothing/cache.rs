@@ -82,6 +82,7 @@ pub fn fingerprint(
     h.bytes(options.kernel.name().as_bytes());
     h.f64(options.nugget);
     h.u64(options.max_control_points as u64);
+    h.u64(options.dense_limit as u64);
     h.f64(options.shell);
     h.f64(options.bone_reach);
     h.0

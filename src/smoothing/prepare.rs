@@ -23,8 +23,12 @@ pub struct PrepareOptions {
     pub kernel: Kernel,
     /// The nugget λ (0: exact interpolation, as in the paper).
     pub nugget: f64,
-    /// At most this many control points per region after decimation (a dense solve each).
+    /// At most this many control points per region after decimation.
     pub max_control_points: usize,
+    /// At most this many control points in one dense solve. A region with more is covered by
+    /// overlapping boxes, each solved on its own, blended by a partition of unity (see
+    /// [`pu_blend`]).
+    pub dense_limit: usize,
     /// Soft-tissue control points are taken from a shell this thick outside each region, as a
     /// fraction of its radius.
     pub shell: f64,
@@ -38,6 +42,7 @@ impl Default for PrepareOptions {
             kernel: Kernel::Linear,
             nugget: 0.0,
             max_control_points: 1000,
+            dense_limit: 1000,
             shell: 0.25,
             bone_reach: 0.25,
         }
@@ -255,6 +260,187 @@ pub fn prepare_with_progress(
     })
 }
 
+/// The blend terms of `queries` from one dense kriging solve over `points` (tagged with segments).
+fn solve_terms(
+    points: &[[f64; 3]],
+    segments: &[u32],
+    queries: &[[f64; 3]],
+    options: &PrepareOptions,
+) -> Result<Vec<Vec<Term>>, KrigingError> {
+    let kriging = Kriging::new(points, options.kernel, options.nugget)?;
+    // Compact the segments to 0..m for the solve.
+    let mut used: Vec<u32> = segments.to_vec();
+    used.sort_unstable();
+    used.dedup();
+    let local: Vec<usize> = segments
+        .iter()
+        .map(|s| used.binary_search(s).unwrap_or(0))
+        .collect();
+    let h = segment_blend(&kriging, points, &local, used.len(), queries)?;
+    Ok((0..queries.len())
+        .map(|q| {
+            used.iter()
+                .enumerate()
+                .map(|(s, &segment)| Term {
+                    segment,
+                    h: h[q * used.len() + s],
+                })
+                .collect()
+        })
+        .collect())
+}
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug)]
+struct Aabb {
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+impl Aabb {
+    fn of(points: impl Iterator<Item = [f64; 3]>) -> Aabb {
+        let mut b = Aabb {
+            lo: [f64::INFINITY; 3],
+            hi: [f64::NEG_INFINITY; 3],
+        };
+        for p in points {
+            for a in 0..3 {
+                b.lo[a] = b.lo[a].min(p[a]);
+                b.hi[a] = b.hi[a].max(p[a]);
+            }
+        }
+        b
+    }
+    fn grown(&self, f: f64) -> Aabb {
+        let mut b = *self;
+        for a in 0..3 {
+            let m = (self.hi[a] - self.lo[a]) * f;
+            b.lo[a] -= m;
+            b.hi[a] += m;
+        }
+        b
+    }
+    fn contains(&self, p: &[f64; 3]) -> bool {
+        (0..3).all(|a| p[a] > self.lo[a] && p[a] < self.hi[a])
+    }
+    /// A smooth bump: 1 at the centre, falling to 0 (with zero slope) at the faces.
+    fn weight(&self, p: &[f64; 3]) -> f64 {
+        (0..3)
+            .map(|a| {
+                let half = (self.hi[a] - self.lo[a]) / 2.0;
+                let t = (p[a] - (self.lo[a] + half)) / half;
+                if t.abs() < 1.0 {
+                    (1.0 - t * t).powi(2)
+                } else {
+                    0.0
+                }
+            })
+            .product()
+    }
+}
+
+/// Split `points` (indices into `all`) within `bx` at the median along the box's longest axis
+/// until each leaf holds at most `limit`; the leaves partition `bx`.
+fn split_boxes(all: &[[f64; 3]], idx: Vec<usize>, bx: Aabb, limit: usize, out: &mut Vec<Aabb>) {
+    if idx.len() <= limit {
+        out.push(bx);
+        return;
+    }
+    let axis = (0..3)
+        .max_by(|&a, &b| (bx.hi[a] - bx.lo[a]).total_cmp(&(bx.hi[b] - bx.lo[b])))
+        .unwrap_or(0);
+    let mut idx = idx;
+    idx.sort_by(|&a, &b| all[a][axis].total_cmp(&all[b][axis]));
+    let cut = all[idx[idx.len() / 2]][axis];
+    let (mut lo_box, mut hi_box) = (bx, bx);
+    lo_box.hi[axis] = cut;
+    hi_box.lo[axis] = cut;
+    let right = idx.split_off(idx.len() / 2);
+    split_boxes(all, idx, lo_box, limit, out);
+    split_boxes(all, right, hi_box, limit, out);
+}
+
+/// Overlapping boxes with partition-of-unity blending, for a region with more control points than
+/// one dense solve should take. The region's box is split at medians until each leaf holds at most
+/// half of `options.dense_limit` control points; each leaf, grown by a quarter of its size on every
+/// side, is solved on the control points inside it, and a node's terms are the leaves' terms
+/// weighted by smooth bumps normalised to sum to one. Every leaf reproduces rigid motions and its
+/// control values exactly, so the blend does too; neighbouring leaves overlap, so it is smooth.
+pub(crate) fn pu_blend(
+    points: &[[f64; 3]],
+    segments: &[u32],
+    queries: &[[f64; 3]],
+    options: &PrepareOptions,
+) -> Result<Vec<Vec<Term>>, KrigingError> {
+    let root = Aabb::of(points.iter().chain(queries).copied()).grown(1e-6);
+    let mut leaves = Vec::new();
+    split_boxes(
+        points,
+        (0..points.len()).collect(),
+        root,
+        (options.dense_limit / 2).max(8),
+        &mut leaves,
+    );
+    let mut sum: Vec<Vec<Term>> = vec![Vec::new(); queries.len()];
+    let mut total = vec![0.0f64; queries.len()];
+    let within = |b: &Aabb| -> Vec<usize> {
+        (0..points.len())
+            .filter(|&i| b.contains(&points[i]))
+            .collect()
+    };
+    for leaf in leaves {
+        // Grow the support until its control points surround the leaf (no extrapolation), within
+        // the dense limit.
+        let mut support = leaf.grown(0.25);
+        let mut inside = within(&support);
+        for _ in 0..8 {
+            let reach = Aabb::of(inside.iter().map(|&i| points[i]));
+            let surrounds = (0..3).all(|a| reach.lo[a] <= leaf.lo[a] && reach.hi[a] >= leaf.hi[a]);
+            if surrounds {
+                break;
+            }
+            let bigger = support.grown(0.25);
+            let more = within(&bigger);
+            if more.len() > options.dense_limit {
+                break;
+            }
+            support = bigger;
+            inside = more;
+        }
+        let mine: Vec<usize> = (0..queries.len())
+            .filter(|&q| support.weight(&queries[q]) > 0.0)
+            .collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let p: Vec<[f64; 3]> = inside.iter().map(|&i| points[i]).collect();
+        let s: Vec<u32> = inside.iter().map(|&i| segments[i]).collect();
+        let q: Vec<[f64; 3]> = mine.iter().map(|&i| queries[i]).collect();
+        let terms = solve_terms(&p, &s, &q, options)?;
+        for (&qi, t) in mine.iter().zip(terms) {
+            let w = support.weight(&queries[qi]);
+            total[qi] += w;
+            for term in t {
+                let acc = &mut sum[qi];
+                match acc.iter_mut().find(|x| x.segment == term.segment) {
+                    Some(x) => (0..4).for_each(|k| x.h[k] += w * term.h[k]),
+                    None => acc.push(Term {
+                        segment: term.segment,
+                        h: term.h.map(|v| w * v),
+                    }),
+                }
+            }
+        }
+    }
+    for (terms, w) in sum.iter_mut().zip(&total) {
+        for t in terms.iter_mut() {
+            t.h = t.h.map(|v| v / w);
+        }
+        terms.sort_by_key(|t| t.segment);
+    }
+    Ok(sum)
+}
+
 /// One region's setup and the blend terms of its nodes (aligned with `setup.nodes`).
 type RegionSolution = (RegionSetup, Vec<Vec<Term>>);
 
@@ -310,37 +496,24 @@ impl RegionContext<'_> {
             name: r.name.clone(),
             source,
         };
-        let kriging =
-            Kriging::new(&setup.control_points, options.kernel, options.nugget).map_err(err)?;
-        // Compact the region's segments to 0..m for the solve.
-        let mut used: Vec<u32> = setup.control_segments.clone();
-        used.sort_unstable();
-        used.dedup();
-        let local: Vec<usize> = setup
-            .control_segments
-            .iter()
-            .map(|s| used.binary_search(s).unwrap_or(0))
-            .collect();
         let queries: Vec<[f64; 3]> = setup.nodes.iter().map(|&i| positions[i]).collect();
-        let h = segment_blend(
-            &kriging,
-            &setup.control_points,
-            &local,
-            used.len(),
-            &queries,
-        )
-        .map_err(err)?;
-        let terms = (0..setup.nodes.len())
-            .map(|q| {
-                used.iter()
-                    .enumerate()
-                    .map(|(s, &segment)| Term {
-                        segment,
-                        h: h[q * used.len() + s],
-                    })
-                    .collect()
-            })
-            .collect();
+        let terms = if setup.control_points.len() <= options.dense_limit.max(4) {
+            solve_terms(
+                &setup.control_points,
+                &setup.control_segments,
+                &queries,
+                options,
+            )
+            .map_err(err)?
+        } else {
+            pu_blend(
+                &setup.control_points,
+                &setup.control_segments,
+                &queries,
+                options,
+            )
+            .map_err(err)?
+        };
         Ok((setup, terms))
     }
 }
