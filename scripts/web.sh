@@ -78,7 +78,7 @@ case "$cmd" in
         build
         ensure_browser
         step "browser tests (headless chromium, coarse body)"
-        node --test --test-concurrency=1 tests/browser/
+        node --test --test-concurrency=1 tests/browser/viewer.test.mjs
         ;;
     perf)
         build

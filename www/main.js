@@ -418,6 +418,11 @@ for (const r of document.querySelectorAll('input[name=mode]')) {
 }
 
 const canvas = $('view');
+// WebGL2 reports a lost context on the canvas (WebGPU's device loss comes through render()).
+canvas.addEventListener('webglcontextlost', (e) => {
+  e.preventDefault();
+  gpuFailure(new Error('the WebGL2 context was lost'));
+});
 const drag = { id: null, x: 0, y: 0, pan: false };
 canvas.addEventListener('pointerdown', (e) => {
   if (!state.handle) return;
@@ -1066,6 +1071,15 @@ window.repose = {
     return { pose: samples.map((s) => s.pose), work: samples.map((s) => s.work), interval: intervals };
   },
 };
+
+// ---------- offline ----------
+
+// A service worker keeps the page's own files so that a page once loaded opens again offline.
+if ('serviceWorker' in navigator && window.isSecureContext && params.get('offline') !== '0') {
+  navigator.serviceWorker.register('sw.js').catch(() => {
+    /* offline use is a convenience; the page works without it */
+  });
+}
 
 // ---------- start ----------
 

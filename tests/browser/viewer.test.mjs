@@ -349,3 +349,22 @@ test('an LS-DYNA deck with an include and a binding opens; the whole-deck export
   assert.deepEqual(problems, []);
   await context.close();
 });
+
+test('offline once loaded: the page opens again without the network', async () => {
+  const { page, context, problems } = await openPage(gpu, url());
+  await waitReady(page);
+  // The service worker takes control after the first load; the second load fills its cache.
+  await page.evaluate(() => navigator.serviceWorker.ready);
+  await page.reload();
+  await page.waitForFunction(() => !!navigator.serviceWorker.controller);
+  await waitReady(page);
+  await page.waitForTimeout(1000); // the cache writes finish
+  await context.setOffline(true);
+  await page.goto(url('', '#pose=knee_r.flexion:15'));
+  await waitReady(page);
+  assert.equal((await page.evaluate(() => window.repose.posture())).angles['knee_r.flexion'], 15);
+  await assertBody(page, 'offline-reload.png');
+  await context.setOffline(false);
+  assert.deepEqual(problems, []);
+  await context.close();
+});
