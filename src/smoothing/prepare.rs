@@ -304,9 +304,9 @@ impl Aabb {
             hi: [f64::NEG_INFINITY; 3],
         };
         for p in points {
-            for a in 0..3 {
-                b.lo[a] = b.lo[a].min(p[a]);
-                b.hi[a] = b.hi[a].max(p[a]);
+            for (a, &c) in p.iter().enumerate() {
+                b.lo[a] = b.lo[a].min(c);
+                b.hi[a] = b.hi[a].max(c);
             }
         }
         b

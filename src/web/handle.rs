@@ -310,11 +310,13 @@ impl WebHandle {
         Ok(())
     }
 
-    /// Poses the model, uploads the positions (and the heat map and overlay when shown); ms spent.
+    /// Poses the model and uploads the positions; ms spent on that. Then refreshes the heat map, the
+    /// worst-element marker and the teaching overlay where shown (not counted).
     pub fn pose(&mut self) -> Result<f64, JsError> {
         let t0 = now_ms();
         self.session_mut()?.pose().map_err(js_err)?;
         self.upload_positions();
+        let ms = now_ms() - t0;
         if !self.heat_metric.is_empty() {
             self.refresh_heat().map_err(js_err)?;
         }
@@ -325,7 +327,7 @@ impl WebHandle {
                 .map(|(_, centre, size)| (centre, size));
         }
         self.refresh_overlay();
-        Ok(now_ms() - t0)
+        Ok(ms)
     }
 
     /// Draws a frame; ms of its CPU side. Throws once the GPU device reported an error or was lost.
