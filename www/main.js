@@ -916,17 +916,24 @@ async function openModel(source, { fragment = null, keepPosture = false } = {}) 
     try {
       result = await prepareInWorker(source);
     } catch (err) {
+      result = null;
       setProgress(0, null);
       if (loadId === state.loadId) {
-        showBanner(`Prepare failed for ${source.name}: ${errText(err)}. The bones still move; the soft tissue moves rigidly.`);
+        // The model stays usable: bones move, the soft tissue follows its segment rigidly.
+        showBanner(`Prepare failed for ${source.name}: ${errText(err)}\nThe bones still move; the soft tissue moves rigidly with them.`);
       }
-      throw err;
     }
     if (loadId !== state.loadId) return info; // another model was opened meanwhile
-    state.handle.adopt_prepared(result.bytes);
-    state.prepared = state.handle.prepared();
-    state.timings.prepare = performance.now() - w0;
-    state.timings.prepareWorker = result.ms;
+    if (result) {
+      try {
+        state.handle.adopt_prepared(result.bytes);
+      } catch (err) {
+        showBanner(`The prepared blend table of ${source.name} was refused: ${errText(err)}`);
+      }
+      state.prepared = state.handle.prepared();
+      state.timings.prepare = performance.now() - w0;
+      state.timings.prepareWorker = result.ms;
+    }
   }
   setProgress(0, null);
   state.poseDirty = true;

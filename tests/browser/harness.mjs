@@ -84,8 +84,11 @@ export async function pixelStats(page, png) {
     const colours = new Set();
     for (let i = 0; i < d.length; i += 4) {
       const dist = Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]);
-      if (dist > 24) differ++;
-      if (i % 64 === 0) colours.add((d[i] >> 4) * 256 + (d[i + 1] >> 4) * 16 + (d[i + 2] >> 4));
+      if (dist > 24) {
+        differ++;
+        // shading: distinct colours (4 bits per channel) among the foreground pixels
+        colours.add((d[i] >> 4) * 256 + (d[i + 1] >> 4) * 16 + (d[i + 2] >> 4));
+      }
     }
     return { width: bmp.width, height: bmp.height, background: bg, foreground: differ / (d.length / 4), colours: colours.size };
   }, png.toString('base64'));

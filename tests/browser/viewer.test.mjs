@@ -38,7 +38,7 @@ async function assertBody(page, name) {
   const s = await pixelStats(page, png);
   // The body covers a good part of the view and is shaded (many colours), not a flat clear colour.
   assert.ok(s.foreground > 0.03, `${name}: only ${(s.foreground * 100).toFixed(2)}% of the view differs from the background`);
-  assert.ok(s.colours > 20, `${name}: only ${s.colours} distinct colours`);
+  assert.ok(s.colours > 12, `${name}: only ${s.colours} distinct colours in the body (flat, not shaded?)`);
   return s;
 }
 
