@@ -88,7 +88,12 @@ export class JointPanel {
     const safe = m.id.replace(/[^a-zA-Z0-9_-]/g, '-');
     const label = document.createElement('label');
     const name = document.createElement('span');
-    name.textContent = `${cap(m.positive)} / ${m.negative}`;
+    // The joint and side are in the group header; screen readers get them in the label too.
+    const where = document.createElement('span');
+    where.className = 'visually-hidden';
+    const side = SIDE_NAMES[joint.side];
+    where.textContent = `${joint.title.replace(/\s*\(.*\)\s*$/, '')}${side ? ` ${side}` : ''}: `;
+    name.append(where, `${cap(m.positive)} / ${m.negative}`);
     const rangeText = document.createElement('span');
     rangeText.className = 'range';
     label.append(name, rangeText);
@@ -137,7 +142,7 @@ export class JointPanel {
     number.type = 'number';
     number.step = '0.5';
     number.value = '0';
-    number.setAttribute('aria-label', `${cap(m.positive)} / ${m.negative} (${m.id}) in degrees`);
+    number.setAttribute('aria-label', `${where.textContent}${m.positive} / ${m.negative} (${m.id}) in degrees`);
     const reset = document.createElement('button');
     reset.type = 'button';
     reset.className = 'reset';
