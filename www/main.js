@@ -121,6 +121,18 @@ function invalidate() {
 
 function applyPending() {
   if (state.pending.size === 0) return false;
+  // While a slider moves, a heat map would re-evaluate the whole quality report in every pose()
+  // (WebHandle.pose refreshes it): where that report is slow, the heat map rests until the debounced
+  // quality update after the move brings it back.
+  if (state.heat && !state.heatSuspended && (state.quality?.evaluated_ms ?? 0) > 20) {
+    state.heatSuspended = true;
+    try {
+      state.handle.set_heatmap('');
+    } catch {
+      /* the colours stay as they are */
+    }
+    $('heat-note').textContent = 'heat map after the move…';
+  }
   for (const [id, deg] of state.pending) {
     try {
       const r = JSON.parse(state.handle.set_angle(id, deg));
@@ -363,6 +375,7 @@ function runQuality() {
 
 function applyHeatmap(metric) {
   state.heat = metric;
+  state.heatSuspended = false;
   let scale = null;
   try {
     scale = JSON.parse(state.handle.set_heatmap(metric) || 'null');
