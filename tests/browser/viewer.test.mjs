@@ -358,7 +358,17 @@ test('offline once loaded: the page opens again without the network', async () =
   await page.reload();
   await page.waitForFunction(() => !!navigator.serviceWorker.controller);
   await waitReady(page);
-  await page.waitForTimeout(1000); // the cache writes finish
+  // the cache writes finish (the wasm and the model are the last and largest)
+  await page.evaluate(async () => {
+    const names = [location.href, 'main.js', 'worker.js', 'pkg/repose.js', 'pkg/repose_bg.wasm', 'models/coarse.glb'];
+    for (let i = 0; i < 200; i++) {
+      const c = await caches.open('repose-viewer-v1');
+      const hits = await Promise.all(names.map((n) => c.match(new URL(n, location.href).href)));
+      if (hits.every(Boolean)) return;
+      await new Promise((r) => setTimeout(r, 100));
+    }
+    throw new Error('the service worker did not cache the page');
+  });
   await context.setOffline(true);
   await page.goto(url('', '#pose=knee_r.flexion:15'));
   await waitReady(page);
