@@ -336,3 +336,29 @@ fn a_glb_with_a_cached_table_opens_prepared() {
     let w = info["warnings"].to_string();
     assert!(w.contains("cached blend table is not used"), "{w}");
 }
+
+#[test]
+fn before_preparing_tissue_moves_rigidly_with_its_bone() {
+    let mut s = Session::load("glb", files(), "coarse.glb", None).expect("loads");
+    assert!(!s.prepared());
+    let before = s.positions().to_vec();
+    s.set_angle("knee_r.flexion", 60.0).expect("set");
+    s.pose().expect("pose");
+    let after = s.positions();
+    // The right foot and lower shank: everything well below the knee on the right side.
+    let zmin = before.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    let low: Vec<usize> = (0..before.len())
+        .filter(|&i| {
+            before[i][1] < -40.0 && before[i][2] < zmin + 250.0 && before[i][2] > zmin + 120.0
+        })
+        .collect();
+    assert!(low.len() > 100, "{} nodes", low.len());
+    let d = |p: &[f64; 3], q: &[f64; 3]| {
+        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+    };
+    assert!(low.iter().all(|&i| d(&before[i], &after[i]) > 10.0));
+    for w in low.windows(2).step_by(7) {
+        let (a, b) = (w[0], w[1]);
+        assert!((d(&before[a], &before[b]) - d(&after[a], &after[b])).abs() < 1e-9);
+    }
+}

@@ -13,9 +13,10 @@ pub use cache::CacheError;
 pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
 pub use pairs::{drifting, joint_pairs, merge, tolerance, Drift, NodePair};
-pub use positioner::{bone_segments, Blend, Positioner, PositionerError};
+pub use positioner::{affines, bone_segments, Blend, Positioner, PositionerError};
 pub use prepare::{
-    prepare, prepare_with_progress, PrepareError, PrepareOptions, Prepared, Region, RegionSetup,
+    home_segments, prepare, prepare_with_progress, rigid_table, PrepareError, PrepareOptions,
+    Prepared, Region, RegionSetup,
 };
 pub use rotational::{pose_rotation_aware, RegionFrame};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};

@@ -8,7 +8,9 @@ use super::prepare::{prepare_with_progress, PrepareError, PrepareOptions, Prepar
 use super::rotational::{pose_rotation_aware, RegionFrame};
 use super::table::{Affine, PoseError};
 use crate::anatomy::{AnatomyError, Binding, SegmentNodes};
-use crate::kinematics::{Catalog, ModelSkeletonError, PointSpec, Posture, PostureError, Skeleton};
+use crate::kinematics::{
+    Catalog, ModelSkeletonError, PointSpec, Pose, Posture, PostureError, Skeleton,
+};
 use crate::model::FeModel;
 
 #[derive(Debug, thiserror::Error)]
@@ -102,6 +104,17 @@ pub fn bone_segments(
         }
     }
     (bone, outside)
+}
+
+/// The segment transforms of a pose as the blend table takes them (3x4, row-major).
+pub fn affines(pose: &Pose) -> Vec<Affine> {
+    pose.world_from_segment
+        .iter()
+        .map(|iso| {
+            let m = iso.to_homogeneous();
+            [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)], m[(r, 3)]])
+        })
+        .collect()
 }
 
 /// What a preparation reads, besides the options: evaluated once per model.
@@ -251,15 +264,7 @@ impl Positioner {
 
     /// The segment transforms of a posture, as the table takes them.
     pub fn transforms(&self, posture: &Posture) -> Result<Vec<Affine>, PositionerError> {
-        let pose = self.skeleton.forward(posture)?;
-        Ok(pose
-            .world_from_segment
-            .iter()
-            .map(|iso| {
-                let m = iso.to_homogeneous();
-                [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)], m[(r, 3)]])
-            })
-            .collect())
+        Ok(affines(&self.skeleton.forward(posture)?))
     }
 
     /// Node positions (aligned with the model's nodes) in a posture.

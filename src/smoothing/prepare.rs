@@ -101,6 +101,43 @@ fn d2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
+/// Every node's home segment: its own for a bone node, the nearest bone node's for soft tissue (0
+/// when there is no bone node at all). `bone_segment` must be as long as `positions`.
+pub fn home_segments(positions: &[[f64; 3]], bone_segment: &[Option<u32>]) -> Vec<u32> {
+    let bones: Vec<usize> = (0..positions.len().min(bone_segment.len()))
+        .filter(|&i| bone_segment[i].is_some())
+        .collect();
+    if bones.is_empty() {
+        return vec![0; positions.len()];
+    }
+    let bone_points: Vec<[f64; 3]> = bones.iter().map(|&i| positions[i]).collect();
+    let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&bone_points);
+    (0..positions.len())
+        .map(|i| {
+            bone_segment.get(i).copied().flatten().unwrap_or_else(|| {
+                let nn = tree.nearest_one::<SquaredEuclidean>(&positions[i]);
+                bones
+                    .get(nn.item as usize)
+                    .and_then(|&b| bone_segment[b])
+                    .unwrap_or(0)
+            })
+        })
+        .collect()
+}
+
+/// The table that moves every node rigidly with its home segment (no smoothing): what a model
+/// poses with before its blend table is prepared.
+pub fn rigid_table(positions: &[[f64; 3]], home: &[u32], segments: usize) -> BlendTable {
+    let mut builder = TableBuilder::new(segments, positions.len());
+    for (x, &s) in positions.iter().zip(home) {
+        builder.push([Term {
+            segment: s,
+            h: [x[0], x[1], x[2], 1.0],
+        }]);
+    }
+    builder.finish()
+}
+
 /// Prepare the blend table of a model: `positions` of every node, `bone_segment` the segment of each
 /// bone node (`None` for soft tissue), `segments` the number of segments.
 pub fn prepare(
@@ -166,23 +203,10 @@ pub fn prepare_with_progress(
             });
         }
     }
-    let bones: Vec<usize> = (0..n).filter(|&i| bone_segment[i].is_some()).collect();
-    if bones.is_empty() {
+    if bone_segment.iter().all(Option::is_none) {
         return Err(PrepareError::NoBone);
     }
-    let bone_points: Vec<[f64; 3]> = bones.iter().map(|&i| positions[i]).collect();
-    let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&bone_points);
-    let home: Vec<u32> = (0..n)
-        .map(|i| {
-            bone_segment[i].unwrap_or_else(|| {
-                let nn = tree.nearest_one::<SquaredEuclidean>(&positions[i]);
-                bones
-                    .get(nn.item as usize)
-                    .and_then(|&b| bone_segment[b])
-                    .unwrap_or(0)
-            })
-        })
-        .collect();
+    let home = home_segments(positions, bone_segment);
 
     // Each soft node belongs to the region it is deepest in (smallest distance / radius).
     let region_of: Vec<Option<u32>> = (0..n)

@@ -8,15 +8,18 @@ use std::collections::{BTreeMap, BTreeSet};
 use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
 use serde_json::{json, Value};
 
-use crate::anatomy::{Binding, SegmentNodes};
+use crate::anatomy::Binding;
 use crate::io::fegltf::{self, part_surfaces, Attachments};
 use crate::io::keyword::{self, Deck, ReadOptions};
 use crate::kinematics::{
-    apply_rigid, Catalog, Drive, Pose, Posture, PostureError, RangeWarning, Skeleton, PRESET_FILES,
+    Catalog, Drive, Pose, Posture, PostureError, RangeWarning, Skeleton, PRESET_FILES,
 };
 use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport};
-use crate::smoothing::{Blend, Positioner, PrepareOptions};
+use crate::smoothing::{
+    affines, bone_segments, home_segments, rigid_table, Blend, BlendTable, Positioner,
+    PrepareOptions,
+};
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
 #[derive(Clone, Debug, PartialEq)]
@@ -52,15 +55,15 @@ pub struct Session {
     source: Source,
     name: String,
     skeleton: Skeleton,
-    nodes: SegmentNodes,
     /// Reference landmark positions and the segment each moves with.
     landmarks: BTreeMap<String, [f64; 3]>,
     landmark_segment: BTreeMap<String, String>,
     reference_angles: BTreeMap<String, f64>,
     positioner: Option<Positioner>,
+    /// Every node rigid with its home segment: how the model poses until it is prepared.
+    rigid: BlendTable,
     posture: Posture,
     blend: Blend,
-    reference: Vec<[f64; 3]>,
     positions: Vec<[f64; 3]>,
     pose: Pose,
     parts: Vec<SurfacePart>,
@@ -239,6 +242,12 @@ impl Session {
         }
         let reference = model.positions();
         let pose = skeleton.forward_rad(&[]);
+        let bone = bone_segments(&model, &nodes, &skeleton).0;
+        let rigid = rigid_table(
+            &reference,
+            &home_segments(&reference, &bone),
+            skeleton.segments.len(),
+        );
         let mut s = Session {
             catalog,
             name: main.rsplit(['/', '\\']).next().unwrap_or(main).to_string(),
@@ -248,15 +257,14 @@ impl Session {
             binding,
             source,
             skeleton,
-            nodes,
             landmarks,
             landmark_segment,
             reference_angles,
             positioner: None,
+            rigid,
             posture: Posture::new(),
             blend: Blend::Kriging,
-            positions: reference.clone(),
-            reference,
+            positions: reference,
             pose,
             parts,
             topology,
@@ -588,7 +596,10 @@ impl Session {
             Some(p) => p
                 .pose_with(&self.posture, self.blend)
                 .map_err(|e| e.to_string())?,
-            None => apply_rigid(&self.reference, &self.nodes, &self.skeleton, &self.pose),
+            None => self
+                .rigid
+                .pose(&affines(&self.pose))
+                .map_err(|e| e.to_string())?,
         };
         self.report = None;
         Ok(())
@@ -852,6 +863,9 @@ impl Session {
                 }
                 if let Some(ax) = lv.axes.get(motion) {
                     for name in ax.landmarks() {
+                        if labels.iter().any(|(n, _)| n == name) {
+                            continue;
+                        }
                         if let Some(x) = self.landmark(name) {
                             labels.push((name.to_string(), f(x)));
                         }
