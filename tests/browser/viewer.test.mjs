@@ -378,3 +378,28 @@ test('offline once loaded: the page opens again without the network', async () =
   assert.deepEqual(problems, []);
   await context.close();
 });
+
+test('the rotation-aware toggle poses as `repose pose --rotation-aware`', async () => {
+  const pose = '#pose=knee_r.flexion:40,elbow_l.flexion:60';
+  const k = join(tmpdir(), `repose-browser-ra-${process.pid}.k`);
+  cli(['pose', 'www/models/coarse.glb', '--posture', pose, '--rotation-aware', '-o', k]);
+  const cliNodes = parseNodes(readFileSync(k, 'utf8'));
+  const { page, context, problems } = await openPage(gpu, url('', pose));
+  await waitReady(page);
+  const plain = await page.evaluate(() => Array.from(window.repose.nodePositions()));
+  await page.locator('#rotation-aware').check();
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const pos = await page.evaluate(() => Array.from(window.repose.nodePositions()));
+  let worst = 0;
+  let changed = 0;
+  for (let i = 0; i < cliNodes.length; i++) {
+    for (let c = 0; c < 3; c++) {
+      worst = Math.max(worst, Math.abs(pos[3 * i + c] - cliNodes[i][c + 1]));
+      if (Math.abs(pos[3 * i + c] - plain[3 * i + c]) > 1e-6) changed++;
+    }
+  }
+  assert.ok(changed > 0, 'the toggle changes the soft tissue');
+  assert.ok(worst <= 1e-4, `largest difference from the CLI's --rotation-aware: ${worst} mm`);
+  assert.deepEqual(problems, []);
+  await context.close();
+});
