@@ -218,7 +218,11 @@ export class JointPanel {
       if (!box) continue;
       const d = document.createElement('div');
       const k = document.createElement('span');
-      k.textContent = key;
+      // neck.axial_rotation@c1_c2 -> "axial rotation, C1–C2"
+      const [motion, level] = key.split('@');
+      const what = (motion.split('.').pop() || motion).replace(/_/g, ' ');
+      k.textContent = level ? `${what}, ${level.toUpperCase().replace(/_/g, '–')}` : key;
+      k.title = key;
       const val = document.createElement('span');
       val.textContent = `${fmtDeg(v, 2)}°`;
       d.append(k, val);

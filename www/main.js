@@ -368,7 +368,7 @@ function runQuality() {
   const short = { scaled_jacobian: 'SJ', jacobian_ratio: 'J', warpage_deg: 'warp', time_step: 'dt' };
   set('q-worst', q.worst ? `#${q.worst.id} (${short[q.worst.metric] || q.worst.metric} ${fmtNum(q.worst.value, 3)})` : '–');
   $('q-worst').title = q.worst ? `element ${q.worst.id}: ${q.worst.metric} ${q.worst.value}` : '';
-  $('q-state').textContent = `${q.elements ?? ''} elements, ${fmtNum(q.evaluated_ms, 3)} ms`;
+  $('q-state').textContent = `${q.elements ?? ''} elements, ${fmtNum(q.evaluated_ms, 3)} ms${state.prepared ? '' : '; tissue not smoothed yet'}`;
   if (state.heat) applyHeatmap(state.heat);
   return q;
 }
