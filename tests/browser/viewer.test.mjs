@@ -403,3 +403,28 @@ test('the rotation-aware toggle poses as `repose pose --rotation-aware`', async 
   assert.deepEqual(problems, []);
   await context.close();
 });
+
+test('a glb prepared by `repose prepare` opens ready to pose, without the worker', async () => {
+  const pose = '#pose=knee_r.flexion:30';
+  const prepared = join(tmpdir(), `repose-browser-prepared-${process.pid}.glb`);
+  const k = join(tmpdir(), `repose-browser-prepared-${process.pid}.k`);
+  cli(['prepare', 'www/models/coarse.glb', '-o', prepared]);
+  cli(['pose', prepared, '--posture', pose, '-o', k]);
+  const cliNodes = parseNodes(readFileSync(k, 'utf8'));
+  const { page, context, problems } = await openPage(gpu, url('', pose));
+  await waitReady(page);
+  await page.locator('#file-input').setInputFiles(prepared);
+  await page.waitForFunction((n) => document.getElementById('status').textContent.startsWith(`${n}: ready`), prepared.split('/').pop(), { timeout: 60000 });
+  const t = await page.evaluate(() => window.repose.timings());
+  assert.equal(t.prepare, null, 'no prepare in the worker');
+  assert.equal((await page.evaluate(() => window.repose.info())).prepared, true);
+  const pos = await page.evaluate(() => Array.from(window.repose.nodePositions()));
+  let worst = 0;
+  for (let i = 0; i < cliNodes.length; i++) {
+    for (let c = 0; c < 3; c++) worst = Math.max(worst, Math.abs(pos[3 * i + c] - cliNodes[i][c + 1]));
+  }
+  assert.ok(worst <= 1e-4, `largest difference from the CLI: ${worst} mm`);
+  assert.equal(await page.locator('#banner').isVisible(), false);
+  assert.deepEqual(problems, []);
+  await context.close();
+});
