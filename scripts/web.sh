@@ -55,6 +55,11 @@ build() {
     for level in coarse standard; do
         out=www/models/$level.glb
         if [ ! -f "$out" ] || [ target/release/repose -nt "$out" ]; then
+            if [ -z "${anny_ready:-}" ]; then
+                step "the Anny source data of the reference body (scripts/fetch-anny.sh; cached)"
+                scripts/fetch-anny.sh >/dev/null
+                anny_ready=1
+            fi
             step "reference body, $level level -> $out"
             target/release/repose body --level "$level" -o "$out.tmp.glb"
             mv "$out.tmp.glb" "$out"
