@@ -121,18 +121,6 @@ function invalidate() {
 
 function applyPending() {
   if (state.pending.size === 0) return false;
-  // While a slider moves, a heat map would re-evaluate the whole quality report in every pose()
-  // (WebHandle.pose refreshes it): where that report is slow, the heat map rests until the debounced
-  // quality update after the move brings it back.
-  if (state.heat && !state.heatSuspended && (state.quality?.evaluated_ms ?? 0) > 20) {
-    state.heatSuspended = true;
-    try {
-      state.handle.set_heatmap('');
-    } catch {
-      /* the colours stay as they are */
-    }
-    $('heat-note').textContent = 'heat map after the move…';
-  }
   for (const [id, deg] of state.pending) {
     try {
       const r = JSON.parse(state.handle.set_angle(id, deg));
@@ -369,13 +357,19 @@ function runQuality() {
   set('q-worst', q.worst ? `#${q.worst.id} (${short[q.worst.metric] || q.worst.metric} ${fmtNum(q.worst.value, 3)})` : '–');
   $('q-worst').title = q.worst ? `element ${q.worst.id}: ${q.worst.metric} ${q.worst.value}` : '';
   $('q-state').textContent = `${q.elements ?? ''} elements, ${fmtNum(q.evaluated_ms, 3)} ms${state.prepared ? '' : '; tissue not smoothed yet'}`;
-  if (state.heat) applyHeatmap(state.heat);
+  // The heat map and the worst-element marker follow the positions here, not in every pose().
+  try {
+    const scale = JSON.parse(state.handle.refresh_quality_views() || 'null');
+    if (state.heat) showLegend(state.heat, scale);
+  } catch (err) {
+    showBanner(`Heat map ${state.heat}: ${errText(err)}`, 'warn');
+  }
+  invalidate();
   return q;
 }
 
 function applyHeatmap(metric) {
   state.heat = metric;
-  state.heatSuspended = false;
   let scale = null;
   try {
     scale = JSON.parse(state.handle.set_heatmap(metric) || 'null');
@@ -384,6 +378,11 @@ function applyHeatmap(metric) {
     state.heat = '';
     $('heatmap').value = '';
   }
+  showLegend(state.heat, scale);
+  invalidate();
+}
+
+function showLegend(metric, scale) {
   const legend = $('heat-legend');
   if (!state.heat || !scale) {
     legend.hidden = true;
@@ -394,18 +393,24 @@ function applyHeatmap(metric) {
     const worst = scale.worst ?? (scale.worse === 'low' ? scale.min : scale.max);
     $('heat-min').textContent = fmtNum(best, 3);
     $('heat-max').textContent = fmtNum(worst, 3);
-    $('heat-note').textContent = `${metric}: blue best, red worst; values ${fmtNum(scale.min, 3)} to ${fmtNum(scale.max, 3)}`;
+    $('heat-note').textContent = `${metric}: blue best, red worst; values ${fmtNum(scale.min, 3)} to ${fmtNum(scale.max, 3)} (follows a moving slider once it rests)`;
   }
-  invalidate();
 }
 $('heatmap').addEventListener('change', (e) => applyHeatmap(e.target.value));
 $('focus-worst').addEventListener('click', () => {
   try {
     const w = JSON.parse(state.handle.focus_worst());
     if (w) setStatus(`Worst element #${w.id}: ${w.metric} ${fmtNum(w.value, 3)}`);
+    $('clear-marker').hidden = !w;
   } catch (err) {
     showBanner(errText(err), 'warn');
   }
+  invalidate();
+});
+
+$('clear-marker').addEventListener('click', () => {
+  state.handle?.clear_marker();
+  $('clear-marker').hidden = true;
   invalidate();
 });
 
@@ -714,14 +719,21 @@ function buildReference(info) {
 
 // ---------- joint tools ----------
 
+function mirrorNegates(id) {
+  for (const j of state.info?.joints || []) {
+    for (const m of j.motions) if (m.id === id) return m.mirror === 'negate';
+  }
+  return false;
+}
+
 function mirroredAngles(angles, mode) {
   const swap = (id) => id.replace(/^([a-z]+)_(l|r)\./, (_, j, s) => `${j}_${s === 'l' ? 'r' : 'l'}.`);
   const out = {};
   if (mode === 'mirror') {
     for (const [id, deg] of Object.entries(angles)) {
       const other = swap(id);
-      // Midline motions: rotations and lateral bends change sign in a mirror (neck.axial_rotation).
-      const negate = other === id && /rotation|lateral/.test(id);
+      // Midline motions whose joint file says so change sign in a mirror (neck.axial_rotation).
+      const negate = other === id && mirrorNegates(id);
       out[other] = negate ? -deg : deg;
     }
     return out;
@@ -907,6 +919,7 @@ async function openModel(source, { fragment = null, keepPosture = false } = {}) 
   $('ex-deck').hidden = info.source !== 'deck';
   panel.build(info);
   buildParts(info);
+  $('clear-marker').hidden = true;
   buildPresets(info);
   buildReference(info);
   if (Array.isArray(info.metrics)) {

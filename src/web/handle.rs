@@ -310,24 +310,36 @@ impl WebHandle {
         Ok(())
     }
 
-    /// Poses the model and uploads the positions; ms spent on that. Then refreshes the heat map, the
-    /// worst-element marker and the teaching overlay where shown (not counted).
+    /// Poses the model and uploads the positions; ms spent on that. Then refreshes the teaching
+    /// overlay (not counted). The heat map and the worst-element marker need the quality report,
+    /// which costs far more than a pose: they follow on [`WebHandle::refresh_quality_views`].
     pub fn pose(&mut self) -> Result<f64, JsError> {
         let t0 = now_ms();
         self.session_mut()?.pose().map_err(js_err)?;
         self.upload_positions();
         let ms = now_ms() - t0;
-        if !self.heat_metric.is_empty() {
-            self.refresh_heat().map_err(js_err)?;
-        }
+        self.refresh_overlay();
+        Ok(ms)
+    }
+
+    /// Recolours the heat map and moves the worst-element marker to the current positions (what the
+    /// page runs with its debounced quality update); the heat scale as JSON (`null` for none).
+    pub fn refresh_quality_views(&mut self) -> Result<String, JsError> {
+        let scale = self.refresh_heat().map_err(js_err)?;
         if self.marker.is_some() {
             self.marker = self
                 .session_mut()?
                 .worst()
                 .map(|(_, centre, size)| (centre, size));
+            self.refresh_overlay();
         }
+        Ok(scale)
+    }
+
+    /// Removes the worst-element marker.
+    pub fn clear_marker(&mut self) {
+        self.marker = None;
         self.refresh_overlay();
-        Ok(ms)
     }
 
     /// Draws a frame; ms of its CPU side. Throws once the GPU device reported an error or was lost.

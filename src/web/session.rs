@@ -12,7 +12,7 @@ use crate::anatomy::Binding;
 use crate::io::fegltf::{self, part_surfaces, Attachments};
 use crate::io::keyword::{self, Deck, ReadOptions};
 use crate::kinematics::{
-    Catalog, Drive, Pose, Posture, PostureError, RangeWarning, Skeleton, PRESET_FILES,
+    Catalog, Drive, MirrorRule, Pose, Posture, PostureError, RangeWarning, Skeleton, PRESET_FILES,
 };
 use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport};
@@ -301,6 +301,10 @@ impl Session {
                             "teaching": m.teaching,
                             "coupled": m.coupled.as_ref().map(|c| json!({"to": c.to, "ratio": c.ratio})),
                             "distributed": m.distribution.is_some(),
+                            "mirror": match m.mirror {
+                                MirrorRule::Keep => "keep",
+                                MirrorRule::Negate => "negate",
+                            },
                         })
                     })
                     .collect();
