@@ -1,5 +1,6 @@
 //! Full quality evaluation of a generated 150k-element hex model (structured 50 x 50 x 60 grid of
-//! 2 mm cells with seeded jitter), natively on one core. Prints ms per evaluation.
+//! 2 mm cells with seeded jitter), natively on one core. Prints ms per evaluation: the element
+//! metrics batched (`hex_qualities`) and one by one (`element_quality`), and the full report.
 //!
 //!     cargo bench --bench quality [-- RUNS]
 //!
@@ -9,7 +10,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use repose::model::{Element, ElementKind, FeModel, Material, Node, Part, PartKind, Topology};
-use repose::quality::{element_quality, evaluate, QualityOptions};
+use repose::quality::{element_quality, evaluate, hex_qualities, QualityOptions};
 
 /// A small xorshift generator: deterministic jitter without a dependency.
 struct Rng(u64);
@@ -126,17 +127,33 @@ fn main() {
             total / runs as f64
         );
     };
-    time("element metrics only", runs, &mut || {
-        let mut corners = [[0.0; 3]; 8];
-        let mut acc = 0.0;
-        for idx in &topo.element_nodes {
-            for (c, &i) in corners.iter_mut().zip(idx) {
-                *c = positions[i as usize];
+    let mut qualities = Vec::with_capacity(topo.element_nodes.len());
+    time(
+        "element metrics (hex_qualities, batched)",
+        runs,
+        &mut || {
+            qualities.clear();
+            let corners = |idx: &[u32; 8]| idx.map(|i| positions[i as usize]);
+            hex_qualities(topo.element_nodes.iter().map(corners), &mut qualities);
+            black_box(&qualities);
+        },
+    );
+    time(
+        "element metrics (element_quality, one by one)",
+        runs,
+        &mut || {
+            let mut corners = [[0.0; 3]; 8];
+            let mut acc = 0.0;
+            for idx in &topo.element_nodes {
+                for (c, &i) in corners.iter_mut().zip(idx) {
+                    *c = positions[i as usize];
+                }
+                acc +=
+                    element_quality(ElementKind::Hex8, &corners).map_or(0.0, |q| q.scaled_jacobian);
             }
-            acc += element_quality(ElementKind::Hex8, &corners).map_or(0.0, |q| q.scaled_jacobian);
-        }
-        black_box(acc);
-    });
+            black_box(acc);
+        },
+    );
     time("full report (evaluate)", runs, &mut || {
         black_box(evaluate(&model, &topo, &positions, &options).expect("report"));
     });

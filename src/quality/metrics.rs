@@ -56,7 +56,7 @@ pub struct ElementQuality {
 }
 
 impl ElementQuality {
-    const NAN: ElementQuality = ElementQuality {
+    pub(crate) const NAN: ElementQuality = ElementQuality {
         warpage_deg: f64::NAN,
         aspect_ratio: f64::NAN,
         skew_deg: f64::NAN,
@@ -218,7 +218,7 @@ pub fn element_quality(kind: ElementKind, corners: &[V3]) -> Result<ElementQuali
 }
 
 /// Whether every metric that applies to `kind` (the time step aside) has a finite value.
-fn applicable_are_finite(kind: ElementKind, q: &ElementQuality) -> bool {
+pub(crate) fn applicable_are_finite(kind: ElementKind, q: &ElementQuality) -> bool {
     Metric::ALL
         .iter()
         .filter(|m| **m != Metric::TimeStep && m.applies_to(kind))
@@ -226,10 +226,12 @@ fn applicable_are_finite(kind: ElementKind, q: &ElementQuality) -> bool {
 }
 
 /// Degenerate by size: a zero-length edge or a (near) zero measure relative to the longest edge.
+#[inline(always)]
 fn tiny(lmax: f64, lmin: f64, measure: f64, dim: i32) -> bool {
-    lmax <= 0.0 || lmin <= 1e-12 * lmax || measure.abs() <= 1e-12 * lmax.powi(dim)
+    (lmax <= 0.0) | (lmin <= 1e-12 * lmax) | (measure.abs() <= 1e-12 * lmax.powi(dim))
 }
 
+#[inline(always)]
 fn ratio(min: f64, max_abs: f64) -> f64 {
     if max_abs > 0.0 {
         min / max_abs
@@ -263,16 +265,18 @@ fn tri_skew_sin(p: &[V3; 3]) -> f64 {
 }
 
 /// min and max that propagate NaN (a NaN face makes the element's value NaN, hence degenerate).
+#[inline(always)]
 fn nan_min(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
+    if a.is_nan() | b.is_nan() {
         f64::NAN
     } else {
         a.min(b)
     }
 }
 
+#[inline(always)]
 fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
+    if a.is_nan() | b.is_nan() {
         f64::NAN
     } else {
         a.max(b)
@@ -294,10 +298,12 @@ struct Faces {
 }
 
 impl Faces {
+    #[inline(always)]
     fn area_max(&self) -> f64 {
         0.5 * self.twice_area2_max.sqrt()
     }
 
+    #[inline(always)]
     fn edge_ratio(&self) -> f64 {
         (self.len2_max / self.len2_min).sqrt()
     }
@@ -306,7 +312,12 @@ impl Faces {
 /// `(p - origin) / n`: a point's share of the centroid of `n` points, relative to `origin`.
 #[inline(always)]
 fn share(origin: V3, p: V3, n: usize) -> V3 {
-    [0, 1, 2].map(|a| (p[a] - origin[a]) / n as f64)
+    let n = n as f64;
+    [
+        (p[0] - origin[0]) / n,
+        (p[1] - origin[1]) / n,
+        (p[2] - origin[2]) / n,
+    ]
 }
 
 /// The centroid (relative to the origin of the shares) of points from their [`share`]s.
@@ -345,10 +356,10 @@ impl Faces {
         self.verdict_skew = nan_max(self.verdict_skew, face.skew);
         self.twice_area2_max = self.twice_area2_max.max(norm2(face.twice_area));
         self.six_volume += dot(centroid, face.twice_area);
-        for l2 in face.edge_len2 {
-            self.len2_min = self.len2_min.min(l2);
-            self.len2_max = self.len2_max.max(l2);
-        }
+        // No loop: the hexahedron's batch loop over elements vectorises only without inner loops.
+        let [a, b, c, d] = face.edge_len2;
+        self.len2_min = self.len2_min.min(a).min(b).min(c).min(d);
+        self.len2_max = self.len2_max.max(a).max(b).max(c).max(d);
     }
 
     fn add_tri(&mut self, origin: V3, t: &[V3; 3]) {
@@ -380,13 +391,38 @@ fn faces<const N: usize>(p: &[V3; N], quads: &[[usize; 4]], tris: &[[usize; 3]])
     f
 }
 
-fn hex(p: &[V3; 8]) -> ElementQuality {
+/// A hexahedron's metrics short of its two angles (`acos` and `asin` are library calls): straight-
+/// line code without branches or calls, so that a loop of it over lanes vectorises
+/// ([`super::hex_batch`]). [`hex_from_raw`] finishes it.
+#[derive(Clone, Copy)]
+pub(crate) struct HexRaw {
+    pub warp_cos: f64,
+    pub skew_sin: f64,
+    pub aspect_ratio: f64,
+    pub jacobian_ratio: f64,
+    pub scaled_jacobian: f64,
+    pub jacobian: f64,
+    pub verdict_skew: f64,
+    pub face_warpage: f64,
+    pub face_skew: f64,
+    pub measure: f64,
+    pub characteristic_length: f64,
+    pub tiny: bool,
+}
+
+#[inline(always)]
+pub(crate) fn hex_raw(p: &[V3; 8]) -> HexRaw {
     let corners = HexCorners::new(p);
     let v = verdict::hex(p, &corners);
     let mut f = Faces::NONE;
     // Each node's share of a face centroid, once for the three faces through it.
-    let shares = p.map(|v| share(p[0], v, 4));
-    let at = |[a, b, c, d]: [usize; 4]| centroid([shares[a], shares[b], shares[c], shares[d]]);
+    let s = |i: usize| share(p[0], p[i], 4);
+    let shares = [s(0), s(1), s(2), s(3), s(4), s(5), s(6), s(7)];
+    let at = |[a, b, c, d]: [usize; 4]| {
+        let (a, b, c, d) = (shares[a], shares[b], shares[c], shares[d]);
+        let sum = |i: usize| 0.0 + a[i] + b[i] + c[i] + d[i];
+        [sum(0), sum(1), sum(2)]
+    };
     f.add_quad(at(HEX_QUADS[0]), &corners.face::<0>());
     f.add_quad(at(HEX_QUADS[1]), &corners.face::<1>());
     f.add_quad(at(HEX_QUADS[2]), &corners.face::<2>());
@@ -394,21 +430,43 @@ fn hex(p: &[V3; 8]) -> ElementQuality {
     f.add_quad(at(HEX_QUADS[4]), &corners.face::<4>());
     f.add_quad(at(HEX_QUADS[5]), &corners.face::<5>());
     let volume = f.six_volume / 6.0;
-    ElementQuality {
-        warpage_deg: deg_from_cos(f.warp_cos),
+    HexRaw {
+        warp_cos: f.warp_cos,
+        skew_sin: f.skew_sin,
         aspect_ratio: f.edge_ratio(),
-        skew_deg: deg_from_sin(f.skew_sin),
         jacobian_ratio: ratio(v.corner_min, v.corner_max_abs),
         scaled_jacobian: v.scaled_jacobian,
         jacobian: v.jacobian,
         verdict_skew: v.skew,
-        verdict_face_warpage: f.warp_cos.powi(3),
-        verdict_face_skew: f.verdict_skew,
+        face_warpage: f.warp_cos.powi(3),
+        face_skew: f.verdict_skew,
         measure: volume,
         characteristic_length: volume.abs() / f.area_max(),
-        degenerate: tiny(f.len2_max.sqrt(), f.len2_min.sqrt(), volume, 3),
+        tiny: tiny(f.len2_max.sqrt(), f.len2_min.sqrt(), volume, 3),
+    }
+}
+
+#[inline(always)]
+pub(crate) fn hex_from_raw(r: &HexRaw) -> ElementQuality {
+    ElementQuality {
+        warpage_deg: deg_from_cos(r.warp_cos),
+        aspect_ratio: r.aspect_ratio,
+        skew_deg: deg_from_sin(r.skew_sin),
+        jacobian_ratio: r.jacobian_ratio,
+        scaled_jacobian: r.scaled_jacobian,
+        jacobian: r.jacobian,
+        verdict_skew: r.verdict_skew,
+        verdict_face_warpage: r.face_warpage,
+        verdict_face_skew: r.face_skew,
+        measure: r.measure,
+        characteristic_length: r.characteristic_length,
+        degenerate: r.tiny,
         ..ElementQuality::NAN
     }
+}
+
+fn hex(p: &[V3; 8]) -> ElementQuality {
+    hex_from_raw(&hex_raw(p))
 }
 
 fn penta(p: &[V3; 6]) -> ElementQuality {

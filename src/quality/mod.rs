@@ -8,12 +8,14 @@
 //!   positioning paper's Table I) and Verdict's (as VTK's vtkMeshQuality computes it).
 
 mod geom;
+mod hex_batch;
 mod hex_corners;
 mod metrics;
 mod report;
 pub mod timestep;
 mod verdict;
 
+pub use hex_batch::hex_qualities;
 pub use metrics::{element_quality, ElementQuality, Metric, PENTA6_TO_VTK_WEDGE};
 pub use report::{
     evaluate, ElementRecord, Extreme, Histogram, MaterialSource, MetricStats, PartSummary,

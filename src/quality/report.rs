@@ -5,10 +5,11 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use super::hex_batch::{HexLanes, LANES};
 use super::metrics::{element_quality, ElementQuality, Metric};
 use super::timestep::{DefaultReason, MaterialProps, PartMaterial};
 use super::QualityError;
-use crate::model::{ElementKind, FeModel, PartKind, Topology};
+use crate::model::{Element, ElementKind, FeModel, PartKind, Topology};
 
 /// Limits beyond which an element counts as poor (pre-processor convention).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -262,20 +263,7 @@ pub fn evaluate(
     let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
     let mut elements = Vec::with_capacity(model.elements.len());
     let mut last: Option<(u64, usize)> = None;
-    let mut corners = [[0.0; 3]; 8];
-    for (e, idx) in model.elements.iter().zip(&topo.element_nodes) {
-        let n = e.kind.node_count();
-        let mut complete = true;
-        for (c, &i) in corners.iter_mut().zip(&idx[..n]) {
-            match positions.get(i as usize) {
-                Some(&p) => *c = p,
-                None => complete = false,
-            }
-        }
-        if !complete {
-            return Err(QualityError::NodeIndex { element: e.id });
-        }
-        let quality = element_quality(e.kind, &corners[..n])?;
+    let mut push = |e: &Element, quality: ElementQuality| {
         let slot = match last {
             Some((id, s)) if id == e.part => s,
             _ => {
@@ -299,6 +287,50 @@ pub fn evaluate(
             acc.add(&record, &options.thresholds);
         }
         elements.push(record);
+    };
+    // Runs of hexahedra go through the batched metrics, [`LANES`] at a time; other kinds one by one.
+    let mut lanes = HexLanes::new();
+    let mut batch = [ElementQuality::NAN; LANES];
+    let mut corners = [[0.0; 3]; 8];
+    let mut rest = model.elements.iter().zip(&topo.element_nodes).peekable();
+    while let Some((e, idx)) = rest.next() {
+        if e.kind == ElementKind::Hex8 {
+            let mut run = [e; LANES];
+            let mut n = 0;
+            let mut next = Some((e, idx));
+            while let Some((e, idx)) = next {
+                for (c, &i) in idx.iter().enumerate() {
+                    match positions.get(i as usize) {
+                        Some(&p) => lanes.set(n, c, p),
+                        None => return Err(QualityError::NodeIndex { element: e.id }),
+                    }
+                }
+                run[n] = e;
+                n += 1;
+                next = if n < LANES {
+                    rest.next_if(|(e, _)| e.kind == ElementKind::Hex8)
+                } else {
+                    None
+                };
+            }
+            lanes.qualities(&mut batch[..n]);
+            for (e, &quality) in run.iter().zip(&batch).take(n) {
+                push(e, quality);
+            }
+            continue;
+        }
+        let n = e.kind.node_count();
+        let mut complete = true;
+        for (c, &i) in corners.iter_mut().zip(&idx[..n]) {
+            match positions.get(i as usize) {
+                Some(&p) => *c = p,
+                None => complete = false,
+            }
+        }
+        if !complete {
+            return Err(QualityError::NodeIndex { element: e.id });
+        }
+        push(e, element_quality(e.kind, &corners[..n])?);
     }
 
     let mut overall = Accumulator::default();

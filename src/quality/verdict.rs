@@ -4,11 +4,12 @@
 //! reports as degenerate.
 
 use super::geom::{add, cross, det, dot, norm, norm2, sub, V3};
-use super::hex_corners::{HexCorners, HEX_CORNERS};
+use super::hex_corners::HexCorners;
 
 /// Verdict's `VERDICT_DBL_MIN`, below which it treats a length or area as zero.
 const DBL_MIN: f64 = 1.0e-30;
 
+#[inline(always)]
 fn nan_if_tiny(value: f64, scale: f64) -> f64 {
     if scale < DBL_MIN {
         f64::NAN
@@ -67,7 +68,8 @@ pub(crate) fn quad_face(p: &[V3; 4]) -> QuadFace {
 #[inline(always)]
 pub(crate) fn quad_face_from(edges: [V3; 4], edge_len2: [f64; 4], c: [V3; 4]) -> QuadFace {
     let cl2 = [norm2(c[0]), norm2(c[1]), norm2(c[2]), norm2(c[3])];
-    let tiny = cl2.iter().any(|&l2| l2 < DBL_MIN * DBL_MIN);
+    let t = DBL_MIN * DBL_MIN;
+    let tiny = (cl2[0] < t) | (cl2[1] < t) | (cl2[2] < t) | (cl2[3] < t);
     let w = (dot(c[0], c[2]) / (cl2[0] * cl2[2]).sqrt())
         .min(dot(c[1], c[3]) / (cl2[1] * cl2[3]).sqrt());
     let x1 = sub(edges[0], edges[2]);
@@ -232,6 +234,7 @@ pub(crate) struct Hex {
 }
 
 /// The three principal axes of a hexahedron (Verdict's `calc_hex_efg`).
+#[inline(always)]
 fn hex_axes(p: &[V3; 8]) -> [V3; 3] {
     let quad_sum = |a: usize, b: usize, c: usize, d: usize| add(add(p[a], p[b]), add(p[c], p[d]));
     let (bottom, top) = (quad_sum(0, 1, 2, 3), quad_sum(4, 5, 6, 7));
@@ -241,6 +244,7 @@ fn hex_axes(p: &[V3; 8]) -> [V3; 3] {
 }
 
 /// `corners` are `p`'s (see [`HexCorners`]).
+#[inline(always)]
 pub(crate) fn hex(p: &[V3; 8], corners: &HexCorners) -> Hex {
     let axes = hex_axes(p);
     let centre_det = det(axes[0], axes[1], axes[2]);
@@ -250,7 +254,8 @@ pub(crate) fn hex(p: &[V3; 8], corners: &HexCorners) -> Hex {
     let mut min_len2 = centre_len2[0].min(centre_len2[1]).min(centre_len2[2]);
     let mut corner_min = f64::INFINITY;
     let mut corner_max_abs: f64 = 0.0;
-    for c in 0..HEX_CORNERS.len() {
+    // Unrolled by hand: a loop here would keep the batch loop over elements from vectorising.
+    let mut at_corner = |c: usize| {
         let j = corners.jacobian(c);
         let [lx, ly, lz] = corners.len2[c];
         min_len2 = min_len2.min(lx).min(ly).min(lz);
@@ -258,7 +263,15 @@ pub(crate) fn hex(p: &[V3; 8], corners: &HexCorners) -> Hex {
         scaled = scaled.min(j / (lx * ly * lz).sqrt());
         corner_min = corner_min.min(j);
         corner_max_abs = corner_max_abs.max(j.abs());
-    }
+    };
+    at_corner(0);
+    at_corner(1);
+    at_corner(2);
+    at_corner(3);
+    at_corner(4);
+    at_corner(5);
+    at_corner(6);
+    at_corner(7);
     let l2 = centre_len2;
     let skew = (dot(axes[0], axes[1]).abs() / (l2[0] * l2[1]).sqrt())
         .max(dot(axes[0], axes[2]).abs() / (l2[0] * l2[2]).sqrt())
