@@ -4,8 +4,7 @@
 //! operations in the same order), so the values are the ones [`super::element_quality`] gives.
 
 use super::geom::V3;
-use super::metrics::{applicable_are_finite, hex_from_raw, hex_raw, ElementQuality, HexRaw};
-use crate::model::ElementKind;
+use super::metrics::{deg_from_cos, deg_from_sin, hex_raw, ElementQuality};
 
 /// Elements per batch.
 pub(crate) const LANES: usize = 64;
@@ -16,7 +15,8 @@ pub(crate) struct HexLanes {
     raw: RawLanes,
 }
 
-/// [`HexRaw`] by lane, and whether the lane's corners are all finite.
+/// [`super::metrics::HexRaw`] by lane (with whether the element is degenerate), and whether the
+/// lane's corners are all finite.
 struct RawLanes {
     warp_cos: [f64; LANES],
     skew_sin: [f64; LANES],
@@ -29,7 +29,7 @@ struct RawLanes {
     face_skew: [f64; LANES],
     measure: [f64; LANES],
     characteristic_length: [f64; LANES],
-    tiny: [bool; LANES],
+    degenerate: [bool; LANES],
     finite: [bool; LANES],
 }
 
@@ -49,7 +49,7 @@ impl HexLanes {
                 face_skew: [0.0; LANES],
                 measure: [0.0; LANES],
                 characteristic_length: [0.0; LANES],
-                tiny: [false; LANES],
+                degenerate: [false; LANES],
                 finite: [false; LANES],
             },
         }
@@ -73,24 +73,23 @@ impl HexLanes {
         raw(&self.p, &mut self.raw);
         let raw = &self.raw;
         for (i, q) in out.iter_mut().enumerate().take(LANES) {
-            let r = HexRaw {
-                warp_cos: raw.warp_cos[i],
-                skew_sin: raw.skew_sin[i],
-                aspect_ratio: raw.aspect_ratio[i],
-                jacobian_ratio: raw.jacobian_ratio[i],
-                scaled_jacobian: raw.scaled_jacobian[i],
-                jacobian: raw.jacobian[i],
-                verdict_skew: raw.verdict_skew[i],
-                face_warpage: raw.face_warpage[i],
-                face_skew: raw.face_skew[i],
-                measure: raw.measure[i],
-                characteristic_length: raw.characteristic_length[i],
-                tiny: raw.tiny[i],
-            };
             *q = if raw.finite[i] {
-                let mut q = hex_from_raw(&r);
-                q.degenerate = q.degenerate || !applicable_are_finite(ElementKind::Hex8, &q);
-                q
+                ElementQuality {
+                    warpage_deg: deg_from_cos(raw.warp_cos[i]),
+                    aspect_ratio: raw.aspect_ratio[i],
+                    skew_deg: deg_from_sin(raw.skew_sin[i]),
+                    jacobian_ratio: raw.jacobian_ratio[i],
+                    scaled_jacobian: raw.scaled_jacobian[i],
+                    jacobian: raw.jacobian[i],
+                    verdict_aspect_ratio: f64::NAN,
+                    verdict_skew: raw.verdict_skew[i],
+                    verdict_warpage: f64::NAN,
+                    verdict_face_warpage: raw.face_warpage[i],
+                    verdict_face_skew: raw.face_skew[i],
+                    measure: raw.measure[i],
+                    characteristic_length: raw.characteristic_length[i],
+                    degenerate: raw.degenerate[i],
+                }
             } else {
                 ElementQuality::NAN
             };
@@ -122,7 +121,20 @@ fn raw(p: &[[[f64; LANES]; 3]; 8], out: &mut RawLanes) {
         out.face_skew[i] = r.face_skew;
         out.measure[i] = r.measure;
         out.characteristic_length[i] = r.characteristic_length;
-        out.tiny[i] = r.tiny;
+        // What `element_quality` adds: degenerate also when a metric that applies to the
+        // hexahedron is not finite (the two angles are finite unless their cosine or sine is NaN).
+        out.degenerate[i] = r.tiny
+            | r.warp_cos.is_nan()
+            | r.skew_sin.is_nan()
+            | !(r.aspect_ratio.is_finite()
+                & r.jacobian_ratio.is_finite()
+                & r.scaled_jacobian.is_finite()
+                & r.jacobian.is_finite()
+                & r.verdict_skew.is_finite()
+                & r.face_warpage.is_finite()
+                & r.face_skew.is_finite()
+                & r.measure.is_finite()
+                & r.characteristic_length.is_finite());
         out.finite[i] = finite;
     }
 }
@@ -132,28 +144,31 @@ fn raw(p: &[[[f64; LANES]; 3]; 8], out: &mut RawLanes) {
 /// time, one element per SIMD lane.
 pub fn hex_qualities(corners: impl IntoIterator<Item = [V3; 8]>, out: &mut Vec<ElementQuality>) {
     let mut lanes = HexLanes::new();
-    let mut batch = [ElementQuality::NAN; LANES];
     let mut n = 0;
+    let mut flush = |lanes: &mut HexLanes, n: usize| {
+        let start = out.len();
+        out.resize(start + n, ElementQuality::NAN);
+        lanes.qualities(&mut out[start..]);
+    };
     for hex in corners {
         for (c, p) in hex.into_iter().enumerate() {
             lanes.set(n, c, p);
         }
         n += 1;
         if n == LANES {
-            lanes.qualities(&mut batch);
-            out.extend_from_slice(&batch);
+            flush(&mut lanes, n);
             n = 0;
         }
     }
     if n > 0 {
-        lanes.qualities(&mut batch[..n]);
-        out.extend_from_slice(&batch[..n]);
+        flush(&mut lanes, n);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::ElementKind;
     use crate::quality::element_quality;
 
     fn same(a: f64, b: f64) -> bool {

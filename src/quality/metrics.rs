@@ -218,7 +218,7 @@ pub fn element_quality(kind: ElementKind, corners: &[V3]) -> Result<ElementQuali
 }
 
 /// Whether every metric that applies to `kind` (the time step aside) has a finite value.
-pub(crate) fn applicable_are_finite(kind: ElementKind, q: &ElementQuality) -> bool {
+fn applicable_are_finite(kind: ElementKind, q: &ElementQuality) -> bool {
     Metric::ALL
         .iter()
         .filter(|m| **m != Metric::TimeStep && m.applies_to(kind))
@@ -240,11 +240,11 @@ fn ratio(min: f64, max_abs: f64) -> f64 {
     }
 }
 
-fn deg_from_cos(c: f64) -> f64 {
+pub(crate) fn deg_from_cos(c: f64) -> f64 {
     c.clamp(-1.0, 1.0).acos().to_degrees()
 }
 
-fn deg_from_sin(s: f64) -> f64 {
+pub(crate) fn deg_from_sin(s: f64) -> f64 {
     s.clamp(-1.0, 1.0).asin().to_degrees()
 }
 
