@@ -18,3 +18,25 @@ pub(crate) fn cos_between(a: V3, b: V3) -> f64 {
         f64::NAN
     }
 }
+
+/// `acc.min(x)` where `acc` is not NaN (a running minimum started from a number): the same bits
+/// (a NaN `x` leaves `acc`, a tie keeps `acc`) as one `minsd`/`minpd`, without `f64::min`'s
+/// fix-up for a NaN first operand.
+#[inline(always)]
+pub(crate) fn min_into(acc: f64, x: f64) -> f64 {
+    if x < acc {
+        x
+    } else {
+        acc
+    }
+}
+
+/// `acc.max(x)` where `acc` is not NaN; see [`min_into`].
+#[inline(always)]
+pub(crate) fn max_into(acc: f64, x: f64) -> f64 {
+    if x > acc {
+        x
+    } else {
+        acc
+    }
+}

@@ -2,7 +2,7 @@
 //! each computed once: the three edge vectors at every corner and their cross products, which are
 //! at once the corner normals of the three faces meeting there and the corner Jacobians' factors.
 
-use super::geom::{cross, dot, norm2, sub, V3};
+use super::geom::{cross, dot, max_into, min_into, norm2, sub, V3};
 use super::verdict::{quad_face_from, QuadFace};
 
 /// Faces of the hexahedron, outward for a positive element (the same as the model's validation
@@ -41,6 +41,9 @@ pub(crate) struct HexCorners {
     pub edges: [[V3; 3]; 8],
     pub len2: [[f64; 3]; 8],
     pub normals: [[V3; 3]; 8],
+    /// The extremes of `len2` (each edge's squared length, twice).
+    pub len2_min: f64,
+    pub len2_max: f64,
 }
 
 /// For slot `i` of face `f` (node `n = HEX_QUADS[f][i]`): which of `n`'s neighbours is the face's
@@ -103,18 +106,36 @@ impl HexCorners {
         ];
         let len2 = |[x, y, z]: [V3; 3]| [norm2(x), norm2(y), norm2(z)];
         let normals = |[x, y, z]: [V3; 3]| [cross(z, y), cross(x, z), cross(y, x)];
+        let len2 = [
+            len2(edges[0]),
+            len2(edges[1]),
+            len2(edges[2]),
+            len2(edges[3]),
+            len2(edges[4]),
+            len2(edges[5]),
+            len2(edges[6]),
+            len2(edges[7]),
+        ];
+        // Running extremes from numbers (`min_into` is then `f64::min`); no loop, so that a batch
+        // loop over elements vectorises.
+        let (mut len2_min, mut len2_max) = (f64::INFINITY, 0.0);
+        let mut take = |[x, y, z]: [f64; 3]| {
+            len2_min = min_into(min_into(min_into(len2_min, x), y), z);
+            len2_max = max_into(max_into(max_into(len2_max, x), y), z);
+        };
+        take(len2[0]);
+        take(len2[1]);
+        take(len2[2]);
+        take(len2[3]);
+        take(len2[4]);
+        take(len2[5]);
+        take(len2[6]);
+        take(len2[7]);
         HexCorners {
             edges,
-            len2: [
-                len2(edges[0]),
-                len2(edges[1]),
-                len2(edges[2]),
-                len2(edges[3]),
-                len2(edges[4]),
-                len2(edges[5]),
-                len2(edges[6]),
-                len2(edges[7]),
-            ],
+            len2,
+            len2_min,
+            len2_max,
             normals: [
                 normals(edges[0]),
                 normals(edges[1]),

@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use super::geom::{cos_between, cross, dot, norm, norm2, sub, V3};
+use super::geom::{cos_between, cross, dot, max_into, min_into, norm, norm2, sub, V3};
 use super::hex_corners::{HexCorners, HEX_QUADS};
 use super::verdict::{self, QuadFace};
 use super::QualityError;
@@ -270,7 +270,7 @@ fn nan_min(a: f64, b: f64) -> f64 {
     if a.is_nan() | b.is_nan() {
         f64::NAN
     } else {
-        a.min(b)
+        min_into(a, b)
     }
 }
 
@@ -279,7 +279,7 @@ fn nan_max(a: f64, b: f64) -> f64 {
     if a.is_nan() | b.is_nan() {
         f64::NAN
     } else {
-        a.max(b)
+        max_into(a, b)
     }
 }
 
@@ -348,29 +348,38 @@ impl Faces {
         len2_max: 0.0,
     };
 
-    #[inline(always)]
+    // The running extremes start from numbers, so `min_into` / `max_into` give `f64::min`'s and
+    // `f64::max`'s bits.
+
     /// Take in a quadrilateral face with the given centroid (relative to the solid's origin).
+    #[inline(always)]
     fn add_quad(&mut self, centroid: V3, face: &QuadFace) {
+        self.add_quad_but_edges(centroid, face);
+        for l2 in face.edge_len2 {
+            self.len2_min = min_into(self.len2_min, l2);
+            self.len2_max = max_into(self.len2_max, l2);
+        }
+    }
+
+    /// [`Faces::add_quad`] but for the edge lengths (the hexahedron takes them from its corners).
+    #[inline(always)]
+    fn add_quad_but_edges(&mut self, centroid: V3, face: &QuadFace) {
         self.warp_cos = nan_min(self.warp_cos, face.warp_cos);
         self.skew_sin = nan_max(self.skew_sin, face.skew);
         self.verdict_skew = nan_max(self.verdict_skew, face.skew);
-        self.twice_area2_max = self.twice_area2_max.max(norm2(face.twice_area));
+        self.twice_area2_max = max_into(self.twice_area2_max, norm2(face.twice_area));
         self.six_volume += dot(centroid, face.twice_area);
-        // No loop: the hexahedron's batch loop over elements vectorises only without inner loops.
-        let [a, b, c, d] = face.edge_len2;
-        self.len2_min = self.len2_min.min(a).min(b).min(c).min(d);
-        self.len2_max = self.len2_max.max(a).max(b).max(c).max(d);
     }
 
     fn add_tri(&mut self, origin: V3, t: &[V3; 3]) {
         let twice_area = cross(sub(t[1], t[0]), sub(t[2], t[0]));
         self.skew_sin = nan_max(self.skew_sin, tri_skew_sin(t));
-        self.twice_area2_max = self.twice_area2_max.max(norm2(twice_area));
+        self.twice_area2_max = max_into(self.twice_area2_max, norm2(twice_area));
         self.six_volume += dot(centroid_from(origin, t), twice_area);
         for (a, b) in [(0, 1), (1, 2), (2, 0)] {
             let l2 = norm2(sub(t[b], t[a]));
-            self.len2_min = self.len2_min.min(l2);
-            self.len2_max = self.len2_max.max(l2);
+            self.len2_min = min_into(self.len2_min, l2);
+            self.len2_max = max_into(self.len2_max, l2);
         }
     }
 }
@@ -423,12 +432,15 @@ pub(crate) fn hex_raw(p: &[V3; 8]) -> HexRaw {
         let sum = |i: usize| 0.0 + a[i] + b[i] + c[i] + d[i];
         [sum(0), sum(1), sum(2)]
     };
-    f.add_quad(at(HEX_QUADS[0]), &corners.face::<0>());
-    f.add_quad(at(HEX_QUADS[1]), &corners.face::<1>());
-    f.add_quad(at(HEX_QUADS[2]), &corners.face::<2>());
-    f.add_quad(at(HEX_QUADS[3]), &corners.face::<3>());
-    f.add_quad(at(HEX_QUADS[4]), &corners.face::<4>());
-    f.add_quad(at(HEX_QUADS[5]), &corners.face::<5>());
+    f.add_quad_but_edges(at(HEX_QUADS[0]), &corners.face::<0>());
+    f.add_quad_but_edges(at(HEX_QUADS[1]), &corners.face::<1>());
+    f.add_quad_but_edges(at(HEX_QUADS[2]), &corners.face::<2>());
+    f.add_quad_but_edges(at(HEX_QUADS[3]), &corners.face::<3>());
+    f.add_quad_but_edges(at(HEX_QUADS[4]), &corners.face::<4>());
+    f.add_quad_but_edges(at(HEX_QUADS[5]), &corners.face::<5>());
+    // The faces hold each edge twice, the corners too: the same extremes (squared lengths are
+    // never -0, so ties have the same bits).
+    (f.len2_min, f.len2_max) = (corners.len2_min, corners.len2_max);
     let volume = f.six_volume / 6.0;
     HexRaw {
         warp_cos: f.warp_cos,

@@ -3,7 +3,7 @@
 //! `DBL_MIN` or `DBL_MAX`, depending on the metric) these functions return NaN, which the caller
 //! reports as degenerate.
 
-use super::geom::{add, cross, det, dot, norm, norm2, sub, V3};
+use super::geom::{add, cross, det, dot, max_into, min_into, norm, norm2, sub, V3};
 use super::hex_corners::HexCorners;
 
 /// Verdict's `VERDICT_DBL_MIN`, below which it treats a length or area as zero.
@@ -251,18 +251,23 @@ pub(crate) fn hex(p: &[V3; 8], corners: &HexCorners) -> Hex {
     let centre_len2 = [norm2(axes[0]), norm2(axes[1]), norm2(axes[2])];
     let mut jacobian = centre_det / 64.0;
     let mut scaled = centre_det / (centre_len2[0] * centre_len2[1] * centre_len2[2]).sqrt();
-    let mut min_len2 = centre_len2[0].min(centre_len2[1]).min(centre_len2[2]);
+    // Only compared with DBL_MIN: the corners' extreme gives the same outcome as a running
+    // minimum over their 24 lengths.
+    let min_len2 = centre_len2[0]
+        .min(centre_len2[1])
+        .min(centre_len2[2])
+        .min(corners.len2_min);
     let mut corner_min = f64::INFINITY;
     let mut corner_max_abs: f64 = 0.0;
     // Unrolled by hand: a loop here would keep the batch loop over elements from vectorising.
     let mut at_corner = |c: usize| {
         let j = corners.jacobian(c);
         let [lx, ly, lz] = corners.len2[c];
-        min_len2 = min_len2.min(lx).min(ly).min(lz);
         jacobian = jacobian.min(j);
         scaled = scaled.min(j / (lx * ly * lz).sqrt());
-        corner_min = corner_min.min(j);
-        corner_max_abs = corner_max_abs.max(j.abs());
+        // From numbers: the same bits as f64::min and f64::max.
+        corner_min = min_into(corner_min, j);
+        corner_max_abs = max_into(corner_max_abs, j.abs());
     };
     at_corner(0);
     at_corner(1);
