@@ -55,13 +55,13 @@ impl HexLanes {
         }
     }
 
-    /// Corner `corner` of the element in lane `lane`.
+    /// The corners of the element in lane `lane` (ignored beyond [`LANES`]).
     #[inline(always)]
-    pub fn set(&mut self, lane: usize, corner: usize, pos: V3) {
-        if let Some(axes) = self.p.get_mut(corner) {
-            for (axis, x) in axes.iter_mut().zip(pos) {
-                if let Some(slot) = axis.get_mut(lane) {
-                    *slot = x;
+    pub fn set(&mut self, lane: usize, corners: &[V3; 8]) {
+        if lane < LANES {
+            for (axes, pos) in self.p.iter_mut().zip(corners) {
+                for (axis, &x) in axes.iter_mut().zip(pos) {
+                    axis[lane] = x;
                 }
             }
         }
@@ -151,9 +151,7 @@ pub fn hex_qualities(corners: impl IntoIterator<Item = [V3; 8]>, out: &mut Vec<E
         lanes.qualities(&mut out[start..]);
     };
     for hex in corners {
-        for (c, p) in hex.into_iter().enumerate() {
-            lanes.set(n, c, p);
-        }
+        lanes.set(n, &hex);
         n += 1;
         if n == LANES {
             flush(&mut lanes, n);

@@ -299,12 +299,13 @@ pub fn evaluate(
             let mut n = 0;
             let mut next = Some((e, idx));
             while let Some((e, idx)) = next {
-                for (c, &i) in idx.iter().enumerate() {
+                for (c, &i) in corners.iter_mut().zip(idx) {
                     match positions.get(i as usize) {
-                        Some(&p) => lanes.set(n, c, p),
+                        Some(&p) => *c = p,
                         None => return Err(QualityError::NodeIndex { element: e.id }),
                     }
                 }
+                lanes.set(n, &corners);
                 run[n] = e;
                 n += 1;
                 next = if n < LANES {
