@@ -97,8 +97,10 @@ impl HexLanes {
     }
 }
 
-/// The vectorised loop.
+/// The vectorised loop. The lane index runs through 24 input and 13 output arrays at once, hence
+/// the index loop.
 #[inline(never)]
+#[allow(clippy::needless_range_loop)]
 fn raw(p: &[[[f64; LANES]; 3]; 8], out: &mut RawLanes) {
     for i in 0..LANES {
         let at = |c: usize| [p[c][0][i], p[c][1][i], p[c][2][i]];
