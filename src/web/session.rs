@@ -17,8 +17,8 @@ use crate::kinematics::{
 use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport};
 use crate::smoothing::{
-    affines, bone_segments, home_segments, rigid_table, Blend, BlendTable, Positioner,
-    PrepareOptions,
+    affines, bone_segments, home_segments, pose_rotation_aware, rigid_table, Blend, BlendTable,
+    Positioner, PrepareOptions,
 };
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
@@ -596,15 +596,23 @@ impl Session {
             .skeleton
             .forward(&self.posture)
             .map_err(posture_error)?;
-        self.positions = match &self.positioner {
-            Some(p) => p
-                .pose_with(&self.posture, self.blend)
-                .map_err(|e| e.to_string())?,
-            None => self
-                .rigid
-                .pose(&affines(&self.pose))
-                .map_err(|e| e.to_string())?,
-        };
+        // The positioner's skeleton is this one (same model, binding and joints), so the
+        // transforms of the pose just computed are the table's; positions are written in place.
+        let t = affines(&self.pose);
+        let err = |e: crate::smoothing::PoseError| e.to_string();
+        match (&self.positioner, self.blend) {
+            (Some(p), Blend::Kriging) => p
+                .prepared
+                .table
+                .pose_into(&t, &mut self.positions)
+                .map_err(err)?,
+            (Some(p), Blend::RotationAware) => {
+                self.positions =
+                    pose_rotation_aware(&p.prepared.table, &p.prepared.region_of, &p.frames, &t)
+                        .map_err(err)?
+            }
+            (None, _) => self.rigid.pose_into(&t, &mut self.positions).map_err(err)?,
+        }
         self.report = None;
         Ok(())
     }
