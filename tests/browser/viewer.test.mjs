@@ -169,6 +169,39 @@ test('a bad file shows an error in the page and the model stays', async () => {
   await context.close();
 });
 
+test('a failed prepare shows an error and the model stays poseable (tissue rigid)', async () => {
+  const { mkdtempSync, writeFileSync } = await import('node:fs');
+  const dir = mkdtempSync(join(tmpdir(), 'repose-badprep-'));
+  cli(['body', '--level', 'coarse', '-o', join(dir, 'body.k')]);
+  // A binding segment that no joint moves: the model loads, its preparation is refused.
+  const binding = JSON.parse(readFileSync(join(dir, 'body.binding.json'), 'utf8'));
+  binding.segments.tail = { parts: [2] };
+  writeFileSync(join(dir, 'body.binding.json'), JSON.stringify(binding));
+  const { page, context } = await openPage(gpu, url());
+  await waitReady(page);
+  await page.locator('#file-input').setInputFiles([join(dir, 'body.k'), join(dir, 'body.binding.json')]);
+  await page.waitForFunction(() => /Prepare failed/.test(document.getElementById('banner-text').textContent), null, { timeout: 120000 });
+  const text = await page.locator('#banner-text').textContent();
+  assert.match(text, /tail/);
+  assert.equal(await page.evaluate(() => window.repose.info().prepared), false);
+  const before = await page.evaluate(() => Array.from(window.repose.nodePositions()));
+  await page.evaluate(() => window.repose.setPosture({ 'elbow_r.flexion': 40 }));
+  const after = await page.evaluate(() => Array.from(window.repose.nodePositions()));
+  assert.ok(after.some((v, i) => v !== before[i]), 'the bones still move');
+  await page.screenshot({ path: join(ROOT, 'target/browser-artifacts/failed-prepare.png') });
+  await context.close();
+});
+
+test('a lost WebGL2 context shows an error in the page', async () => {
+  const { page, context } = await openPage(gl, url('&backend=webgl'));
+  await waitReady(page);
+  assert.equal(await page.evaluate(() => window.repose.backend()), 'webgl');
+  await page.evaluate(() => document.getElementById('view').getContext('webgl2').getExtension('WEBGL_lose_context').loseContext());
+  await page.waitForFunction(() => /context was lost/.test(document.getElementById('banner-text').textContent), null, { timeout: 30000 });
+  await page.screenshot({ path: join(ROOT, 'target/browser-artifacts/lost-context.png') });
+  await context.close();
+});
+
 test('sliders work from the keyboard; undo and redo', async () => {
   const { page, context, problems } = await openPage(gpu, url());
   await waitReady(page);
