@@ -321,6 +321,44 @@ fn every_landmark_inside_or_on_its_bone() {
     }
 }
 
+/// At the coarse level too, each long bone reaches both of its joints: the elbow's, knee's and ankle's
+/// landmarks sit at those joints, not at the other end of the bone (the coarse humerus was once its
+/// head alone, which put the elbow's axis at the shoulder).
+#[test]
+fn long_bones_reach_both_joints_at_the_coarse_level() {
+    let b = coarse();
+    let lm = b.binding.evaluate(&b.model);
+    let d = |a: &str, c: &str| {
+        let (p, q) = (lm[a], lm[c]);
+        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+    };
+    for s in ["l", "r"] {
+        let n = |x: &str| format!("{x}_{s}");
+        let humerus = d(&n("humeral_head"), &n("radial_head"));
+        for e in ["humerus_lateral_epicondyle", "humerus_medial_epicondyle"] {
+            let (to_elbow, to_shoulder) =
+                (d(&n(e), &n("radial_head")), d(&n(e), &n("humeral_head")));
+            assert!(
+                to_elbow < 0.3 * humerus && to_shoulder > 0.6 * humerus,
+                "{e}_{s}: {to_elbow:.0} mm from the radial head, {to_shoulder:.0} mm from the humeral head"
+            );
+        }
+        let femur = d(&n("femoral_head"), &n("tibia_eminence_medial"));
+        for e in ["femur_lateral_epicondyle", "femur_medial_epicondyle"] {
+            assert!(
+                d(&n(e), &n("tibia_eminence_medial")) < 0.3 * femur,
+                "{e}_{s}"
+            );
+        }
+        let tibia = d(&n("tibia_eminence_medial"), &n("navicular"));
+        assert!(
+            d(&n("medial_malleolus"), &n("navicular")) < 0.35 * tibia,
+            "medial_malleolus_{s}: {:.0} mm from the navicular, tibia {tibia:.0} mm",
+            d(&n("medial_malleolus"), &n("navicular"))
+        );
+    }
+}
+
 #[test]
 fn left_and_right_landmarks_mirror_each_other() {
     let b = coarse();

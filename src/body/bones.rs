@@ -655,6 +655,61 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                 .iter()
                 .all(|&dd| d.neighbour(c, dd).is_some_and(|n| occ[n]))
         };
+        // At coarse grids a limb's core is only a few cells across, so a slender bone's shaft has
+        // few or no interior cells inside its capsule: without more, the humerus is its head alone and
+        // the elbow's landmarks land at the shoulder. There, every cell its capsules' axes pass
+        // through joins the bone where flesh covers its six faces, so each long bone reaches both of
+        // its joints.
+        // Only the single long bones of the limbs: the paired forearm and shank bones have no room
+        // for two chains with flesh between them at these grids, and the spine, trunk and girdle
+        // bones keep the cells whose landmarks the joints were checked with.
+        let long = ["humerus", "femur", "tibia"]
+            .iter()
+            .any(|t| bone.segment.starts_with(t));
+        if d.h >= 10.0 && long {
+            if let Shape::Capsules(caps) = &bone.shape {
+                // Long capsules only (shafts, not joint ends), and not their last two cells at
+                // either end, which stay flesh for the joint space to the next bone.
+                for c in caps.iter().filter(|c| dist(c.a, c.b) > 6.0 * d.h) {
+                    let len = dist(c.a, c.b);
+                    let steps = (len / (0.25 * d.h)).ceil().max(1.0) as usize;
+                    let margin = 2.0 * d.h / len;
+                    for k in 0..=steps {
+                        let t = k as f64 / steps as f64;
+                        if t < margin || t > 1.0 - margin {
+                            continue;
+                        }
+                        let p = lerp(c.a, c.b, t);
+                        let Some(at) = d.cell_containing(p) else {
+                            continue;
+                        };
+                        // The admissible cell nearest the axis point, within two cells of it: the
+                        // limb's core need not be centred on the rig's joint line.
+                        let mut best: Option<(f64, usize)> = None;
+                        for q in 0..125isize {
+                            let o = [q % 5 - 2, (q / 5) % 5 - 2, q / 25 - 2];
+                            let Some(cell) = d.neighbour(at, o) else {
+                                continue;
+                            };
+                            let dd = dist(d.cell_centre(cell), p);
+                            if dd <= 2.0 * d.h
+                                && best.is_none_or(|(b, _)| dd < b)
+                                && occ[cell]
+                                && face_interior(cell)
+                                && free(cell, &cell_bone)
+                            {
+                                best = Some((dd, cell));
+                            }
+                        }
+                        if let Some((_, cell)) = best {
+                            if !chosen.contains(&cell) {
+                                chosen.push(cell);
+                            }
+                        }
+                    }
+                }
+            }
+        }
         for strict in [true, false] {
             if !chosen.is_empty() {
                 break;

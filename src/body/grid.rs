@@ -166,6 +166,19 @@ impl Domain {
         ]
     }
 
+    /// The cell holding point `p`, `None` outside the grid.
+    pub fn cell_containing(&self, p: V3) -> Option<usize> {
+        let mut ijk = [0usize; 3];
+        for a in 0..3 {
+            let t = ((p[a] - self.origin[a]) / self.h).floor();
+            if !(t >= 0.0 && t < self.n[a] as f64) {
+                return None;
+            }
+            ijk[a] = t as usize;
+        }
+        Some(self.cell(ijk[0], ijk[1], ijk[2]))
+    }
+
     pub fn cell_count(&self) -> usize {
         self.n[0] * self.n[1] * self.n[2]
     }
