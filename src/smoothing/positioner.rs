@@ -278,15 +278,29 @@ impl Positioner {
         posture: &Posture,
         blend: Blend,
     ) -> Result<Vec<[f64; 3]>, PositionerError> {
-        let t = self.transforms(posture)?;
-        Ok(match blend {
-            Blend::Kriging => self.prepared.table.pose(&t)?,
-            Blend::RotationAware => pose_rotation_aware(
-                &self.prepared.table,
-                &self.prepared.region_of,
-                &self.frames,
-                &t,
-            )?,
-        })
+        let mut out = Vec::new();
+        self.pose_transforms_into(&self.transforms(posture)?, blend, &mut out)?;
+        Ok(out)
+    }
+
+    /// Node positions for segment transforms already computed (see [`affines`]), into `out`.
+    pub fn pose_transforms_into(
+        &self,
+        transforms: &[Affine],
+        blend: Blend,
+        out: &mut Vec<[f64; 3]>,
+    ) -> Result<(), PoseError> {
+        match blend {
+            Blend::Kriging => self.prepared.table.pose_into(transforms, out),
+            Blend::RotationAware => {
+                *out = pose_rotation_aware(
+                    &self.prepared.table,
+                    &self.prepared.region_of,
+                    &self.frames,
+                    transforms,
+                )?;
+                Ok(())
+            }
+        }
     }
 }

@@ -10,6 +10,7 @@ use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
 use super::camera::{Camera, StandardView};
+use super::now_ms;
 use super::render::{FrameCamera, Mode, PartMesh, Renderer};
 use super::session::{self, Session};
 
@@ -18,21 +19,6 @@ const MARKER_RGBA: [f32; 4] = [1.0, 0.2, 0.9, 1.0];
 
 fn js_err(message: impl AsRef<str>) -> JsError {
     JsError::new(message.as_ref())
-}
-
-/// Milliseconds from `performance.now()` (falls back to `Date.now()`).
-fn now_ms() -> f64 {
-    let global = js_sys::global();
-    let perf = js_sys::Reflect::get(&global, &JsValue::from_str("performance")).ok();
-    perf.and_then(|p| {
-        let now = js_sys::Reflect::get(&p, &JsValue::from_str("now")).ok()?;
-        now.dyn_into::<js_sys::Function>()
-            .ok()?
-            .call0(&p)
-            .ok()?
-            .as_f64()
-    })
-    .unwrap_or_else(js_sys::Date::now)
 }
 
 /// A JS `Map` name -> `Uint8Array` (or `ArrayBuffer`) as owned bytes.

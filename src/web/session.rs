@@ -15,10 +15,10 @@ use crate::kinematics::{
     Catalog, Drive, MirrorRule, Pose, Posture, PostureError, RangeWarning, Skeleton, PRESET_FILES,
 };
 use crate::model::{FeModel, PartKind, Topology};
-use crate::quality::{evaluate, Metric, QualityOptions, QualityReport};
+use crate::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
 use crate::smoothing::{
-    affines, bone_segments, home_segments, pose_rotation_aware, rigid_table, Blend, BlendTable,
-    Positioner, PrepareOptions,
+    affines, bone_segments, home_segments, rigid_table, Blend, BlendTable, Positioner,
+    PrepareOptions,
 };
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
@@ -599,20 +599,11 @@ impl Session {
         // The positioner's skeleton is this one (same model, binding and joints), so the
         // transforms of the pose just computed are the table's; positions are written in place.
         let t = affines(&self.pose);
-        let err = |e: crate::smoothing::PoseError| e.to_string();
-        match (&self.positioner, self.blend) {
-            (Some(p), Blend::Kriging) => p
-                .prepared
-                .table
-                .pose_into(&t, &mut self.positions)
-                .map_err(err)?,
-            (Some(p), Blend::RotationAware) => {
-                self.positions =
-                    pose_rotation_aware(&p.prepared.table, &p.prepared.region_of, &p.frames, &t)
-                        .map_err(err)?
-            }
-            (None, _) => self.rigid.pose_into(&t, &mut self.positions).map_err(err)?,
+        match &self.positioner {
+            Some(p) => p.pose_transforms_into(&t, self.blend, &mut self.positions),
+            None => self.rigid.pose_into(&t, &mut self.positions),
         }
+        .map_err(|e| e.to_string())?;
         self.report = None;
         Ok(())
     }
@@ -647,12 +638,12 @@ impl Session {
 
     /// The live quality figures as JSON.
     pub fn quality_json(&mut self) -> String {
-        let t0 = now_ms();
+        let t0 = super::now_ms();
         let r = match self.report() {
             Ok(r) => r,
             Err(e) => return json!({"error": e}).to_string(),
         };
-        let ms = now_ms() - t0;
+        let ms = super::now_ms() - t0;
         let stat = |m: Metric, max: bool| {
             r.overall
                 .stats(m)
@@ -697,26 +688,23 @@ impl Session {
                 | Metric::VerdictFaceSkew
         );
         let n = self.positions.len();
-        let topology_nodes: Vec<Vec<u32>> = (0..self.model.elements.len())
-            .map(|i| self.topology.nodes_of(&self.model, i).to_vec())
-            .collect();
-        let r = self.report()?;
-        let values: Vec<f64> = r.elements.iter().map(|e| e.value(m)).collect();
+        let values: Vec<f64> = self.report()?.elements.iter().map(|e| e.value(m)).collect();
         let finite = values.iter().copied().filter(|v| v.is_finite());
         let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
+        let t = Thresholds::default();
         let (best, worst) = match m {
-            Metric::JacobianRatio | Metric::ScaledJacobian => (1.0, lo.min(0.3)),
-            Metric::WarpageDeg => (0.0, hi.max(30.0)),
-            Metric::AspectRatio => (1.0, hi.max(5.0)),
-            Metric::SkewDeg => (0.0, hi.max(60.0)),
+            Metric::JacobianRatio | Metric::ScaledJacobian => (1.0, lo.min(t.jacobian_ratio_min)),
+            Metric::WarpageDeg => (0.0, hi.max(t.warpage_deg_max)),
+            Metric::AspectRatio => (1.0, hi.max(t.aspect_ratio_max)),
+            Metric::SkewDeg => (0.0, hi.max(t.skew_deg_max)),
             _ if high_is_worse => (lo, hi),
             _ => (hi, lo),
         };
         let span = worst - best;
         let mut out = vec![-1.0f32; n];
-        for (v, nodes) in values.iter().zip(&topology_nodes) {
+        for (i, v) in values.iter().enumerate() {
             if !v.is_finite() {
                 continue;
             }
@@ -725,7 +713,7 @@ impl Session {
             } else {
                 0.0
             } as f32;
-            for &k in nodes {
+            for &k in self.topology.nodes_of(&self.model, i) {
                 if let Some(o) = out.get_mut(k as usize) {
                     *o = o.max(b);
                 }
@@ -950,19 +938,4 @@ fn percent_decode(s: &str) -> String {
         i += 1;
     }
     String::from_utf8_lossy(&out).into_owned()
-}
-
-/// Milliseconds from some fixed point (for timings only).
-fn now_ms() -> f64 {
-    #[cfg(target_arch = "wasm32")]
-    {
-        js_sys::Date::now()
-    }
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use std::time::{SystemTime, UNIX_EPOCH};
-        SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map_or(0.0, |d| d.as_secs_f64() * 1000.0)
-    }
 }
