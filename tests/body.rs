@@ -5,6 +5,8 @@
 //! `$XDG_CACHE_HOME/repose`, else `~/.cache/repose`). When it is missing the test runs the script
 //! (which downloads from PyPI) and fails if that does not work: it never passes without the data.
 
+mod common;
+
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::PathBuf;
 use std::process::Command;
@@ -13,44 +15,14 @@ use std::sync::OnceLock;
 use repose::body::{self, Body, Level};
 use repose::model::{ElementKind, PartKind};
 
-const OBJ: &str = "anny/data/topology/notoes.obj";
-const RIG: &str = "anny/data/mpfb2/rigs/standard/rig.default.json";
-
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn cache() -> PathBuf {
-    let base = std::env::var_os("REPOSE_CACHE")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|x| PathBuf::from(x).join("repose")))
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/repose")))
-        .expect("no cache folder: set HOME, XDG_CACHE_HOME or REPOSE_CACHE");
-    base.join("anny-0.6.2")
-}
-
-fn source() -> (Vec<u8>, Vec<u8>) {
-    let dir = cache();
-    if !dir.join(OBJ).is_file() || !dir.join(RIG).is_file() {
-        let status = Command::new("bash")
-            .arg(repo().join("scripts/fetch-anny.sh"))
-            .status()
-            .expect("cannot run scripts/fetch-anny.sh");
-        assert!(
-            status.success(),
-            "scripts/fetch-anny.sh failed: the Anny data is needed"
-        );
-    }
-    (
-        std::fs::read(dir.join(OBJ)).expect("skin OBJ"),
-        std::fs::read(dir.join(RIG)).expect("rig JSON"),
-    )
 }
 
 fn coarse() -> &'static Body {
     static BODY: OnceLock<Body> = OnceLock::new();
     BODY.get_or_init(|| {
-        let (obj, rig) = source();
+        let (obj, rig) = common::anny_source();
         body::build(&obj, &rig, Level::Coarse).expect("coarse body")
     })
 }
@@ -60,7 +32,7 @@ fn coarse() -> &'static Body {
 fn standard() -> &'static Body {
     static BODY: OnceLock<Body> = OnceLock::new();
     BODY.get_or_init(|| {
-        let (obj, rig) = source();
+        let (obj, rig) = common::anny_source();
         body::build(&obj, &rig, Level::Standard).expect("standard body")
     })
 }
@@ -512,7 +484,7 @@ fn parts_have_kinds_and_elastic_materials() {
 
 #[test]
 fn deterministic_bytes_and_fegltf_round_trip_with_binding() {
-    let (obj, rig) = source();
+    let (obj, rig) = common::anny_source();
     let again = body::build(&obj, &rig, Level::Coarse).expect("coarse body");
     let b = coarse();
     let json = b.binding.to_json();

@@ -1,6 +1,8 @@
 //! The `repose` binary end to end: convert and info on the real VIVA+ shoe deck, round trips
 //! through FE-glTF, and one clear message with a non-zero exit on bad input.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -181,21 +183,7 @@ fn bad_input_gives_one_clear_message_and_a_nonzero_exit() {
 /// scripts/fetch-anny.sh when missing; fails without it.
 #[test]
 fn body_writes_a_deck_and_its_binding() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let cache = std::env::var_os("REPOSE_CACHE")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|x| PathBuf::from(x).join("repose")))
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/repose")))
-        .expect("cache folder")
-        .join("anny-0.6.2");
-    if !cache.join("anny/data/topology/notoes.obj").is_file() {
-        let ok = Command::new("bash")
-            .arg(root.join("scripts/fetch-anny.sh"))
-            .status()
-            .expect("run scripts/fetch-anny.sh")
-            .success();
-        assert!(ok, "scripts/fetch-anny.sh failed: the Anny data is needed");
-    }
+    let cache = common::anny_dir();
     let dir = std::env::temp_dir().join(format!("repose-cli-body-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let deck = dir.join("body.k");

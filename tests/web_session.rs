@@ -3,9 +3,9 @@
 //!
 //! Needs the Anny data (see tests/body.rs); runs scripts/fetch-anny.sh when it is missing.
 
+mod common;
+
 use std::collections::BTreeMap;
-use std::path::PathBuf;
-use std::process::Command;
 use std::sync::OnceLock;
 
 use repose::anatomy::Binding;
@@ -16,36 +16,11 @@ use repose::smoothing::{Positioner, PrepareOptions};
 use repose::web::session::{prepare_model, Session};
 use serde_json::Value;
 
-const OBJ: &str = "anny/data/topology/notoes.obj";
-const RIG: &str = "anny/data/mpfb2/rigs/standard/rig.default.json";
-
-fn cache() -> PathBuf {
-    let base = std::env::var_os("REPOSE_CACHE")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|x| PathBuf::from(x).join("repose")))
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/repose")))
-        .expect("no cache folder: set HOME, XDG_CACHE_HOME or REPOSE_CACHE");
-    base.join("anny-0.6.2")
-}
-
 /// The coarse body as FE-glTF bytes (with its binding), built once.
 fn glb() -> &'static [u8] {
     static GLB: OnceLock<Vec<u8>> = OnceLock::new();
     GLB.get_or_init(|| {
-        let dir = cache();
-        if !dir.join(OBJ).is_file() {
-            let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scripts/fetch-anny.sh");
-            let ok = Command::new("bash")
-                .arg(script)
-                .status()
-                .expect("fetch-anny.sh");
-            assert!(
-                ok.success(),
-                "scripts/fetch-anny.sh failed: the Anny data is needed"
-            );
-        }
-        let obj = std::fs::read(dir.join(OBJ)).expect("skin OBJ");
-        let rig = std::fs::read(dir.join(RIG)).expect("rig JSON");
+        let (obj, rig) = common::anny_source();
         let b = body::build(&obj, &rig, Level::Coarse).expect("coarse body");
         let att = [("binding".to_string(), b.binding.to_json())]
             .into_iter()
