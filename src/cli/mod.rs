@@ -97,6 +97,8 @@ enum Command {
         output: PathBuf,
         #[command(flatten)]
         smoothing: pose::SmoothingArgs,
+        #[command(flatten)]
+        steps: pose::StepArgs,
     },
     /// Write one joint region's kriging problem and repose's answer as JSON, for independent
     /// checking (scripts/explain_check.py compares it with scipy).
@@ -231,6 +233,7 @@ pub fn main() -> ExitCode {
             binding,
             output,
             smoothing,
+            steps,
         } => pose::pose(pose::PoseArgs {
             model,
             set,
@@ -243,6 +246,7 @@ pub fn main() -> ExitCode {
             binding,
             output,
             smoothing,
+            steps,
         }),
         Command::Explain {
             model,

@@ -7,7 +7,8 @@ use anyhow::{bail, Context, Result};
 use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
 use repose::smoothing::{
-    bone_segments, drifting, joint_pairs, merge, tolerance, Blend, Positioner, PrepareOptions,
+    bone_segments, drifting, joint_pairs, merge, steps_for, tolerance, untangle_model, Blend,
+    Positioner, PrepareOptions,
 };
 
 use super::load;
@@ -141,6 +142,35 @@ impl SmoothingArgs {
     }
 }
 
+/// Posture-dependent refinements of the smoothing (pose and sweep).
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct StepArgs {
+    /// Reach the posture in steps of at most DEG degrees of any motion, the soft tissue re-kriged
+    /// from where each step left it. Large angles deform far better (a blend of the segments'
+    /// motions follows a small rotation, not a large one) at the cost of one regional solve per
+    /// step; `repose sweep` tables show the difference. Without it: one step (the blend table).
+    #[arg(long, value_name = "DEG")]
+    pub stepped: Option<f64>,
+    /// After posing, move the soft-tissue nodes of hexes whose scaled Jacobian fell below 0.2
+    /// (bones and skin stay) until none is below or no move helps; prints what it did.
+    #[arg(long)]
+    pub untangle: bool,
+}
+
+/// The scaled Jacobian `--untangle` aims for.
+pub const UNTANGLE_TARGET: f64 = 0.2;
+
+impl StepArgs {
+    pub fn max_step(&self) -> Result<Option<f64>> {
+        match self.stepped {
+            Some(d) if !(d.is_finite() && d > 0.0) => {
+                bail!("--stepped {d}: the step must be a positive number of degrees")
+            }
+            other => Ok(other),
+        }
+    }
+}
+
 pub struct PoseArgs {
     pub model: Option<PathBuf>,
     pub set: Vec<String>,
@@ -153,6 +183,7 @@ pub struct PoseArgs {
     pub binding: Option<PathBuf>,
     pub output: PathBuf,
     pub smoothing: SmoothingArgs,
+    pub steps: StepArgs,
 }
 
 /// A model loaded for posing, with its binding.
@@ -231,6 +262,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     } else {
         Blend::Kriging
     };
+    let mut untangle_with = None;
     let (after, how, bone) = if args.rigid_only {
         let pose = skeleton.forward(&posture)?;
         (
@@ -239,13 +271,16 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             bone_segments(&loaded.model, &nodes, &skeleton).0,
         )
     } else {
-        let positioner = positioner_of(
-            &cat,
-            &loaded,
-            &binding,
-            &model_path,
-            &args.smoothing.options()?,
-        )?;
+        let options = args.smoothing.options()?;
+        let max_step = args.steps.max_step()?;
+        let positioner = positioner_of(&cat, &loaded, &binding, &model_path, &options)?;
+        let steps = max_step.map_or(1, |d| steps_for(&posture, d));
+        if args.steps.untangle {
+            untangle_with = Some((
+                positioner.bone.clone(),
+                positioner.prepared.region_of.clone(),
+            ));
+        }
         let smoothed: usize = positioner
             .prepared
             .regions
@@ -259,15 +294,23 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             .filter(|r| !r.nodes.is_empty())
             .count();
         (
-            positioner.pose_with(&posture, blend)?,
+            positioner.pose_stepped(&posture, blend, steps, &options)?,
             format!(
-                "(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging{})",
-                if args.rotation_aware { ", rotation-aware" } else { "" }
+                "(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging{}{})",
+                if args.rotation_aware { ", rotation-aware" } else { "" },
+                if steps > 1 { format!(", in {steps} steps") } else { String::new() }
             ),
             positioner.bone,
         )
     };
     let mut after = after;
+    if let Some((bone, region_of)) = &untangle_with {
+        let r = untangle_model(&loaded.model, bone, region_of, &mut after, UNTANGLE_TARGET);
+        println!(
+            "untangled: {} soft-tissue nodes moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}",
+            r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after
+        );
+    }
     let declared: Vec<(u64, u64)> = repose::io::keyword::joint_node_pairs(&loaded.model)
         .into_iter()
         .map(|p| p.nodes)

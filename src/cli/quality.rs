@@ -7,7 +7,7 @@ use clap::Args;
 use repose::kinematics::{apply_rigid, Posture, Skeleton};
 use repose::model::Topology;
 use repose::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
-use repose::smoothing::{Blend, Positioner};
+use repose::smoothing::{steps_for, untangle_model, Blend, Positioner};
 use repose::FeModel;
 
 /// `repose quality MODEL [--json | --csv FILE]`: mesh quality and explicit time step.
@@ -84,6 +84,8 @@ pub struct SweepArgs {
     pub rotation_aware: bool,
     #[command(flatten)]
     pub smoothing: super::pose::SmoothingArgs,
+    #[command(flatten)]
+    pub steps: super::pose::StepArgs,
 }
 
 /// Evaluate `model` and print the summary (or JSON); write the CSV if asked.
@@ -175,19 +177,36 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             ))
         })
     } else {
-        let positioner = Positioner::prepare(&cat, model, &s.binding, &args.smoothing.options()?)
-            .with_context(|| {
-            format!(
-                "{}: preparing the soft-tissue smoothing",
-                s.model_path.display()
-            )
-        })?;
+        let options = args.smoothing.options()?;
+        let max_step = args.steps.max_step()?;
+        let positioner =
+            Positioner::prepare(&cat, model, &s.binding, &options).with_context(|| {
+                format!(
+                    "{}: preparing the soft-tissue smoothing",
+                    s.model_path.display()
+                )
+            })?;
         let blend = if args.rotation_aware {
             Blend::RotationAware
         } else {
             Blend::Kriging
         };
-        Box::new(move |p| Ok(positioner.pose_with(p, blend)?))
+        let untangle = args.steps.untangle;
+        let m = model.clone();
+        Box::new(move |p| {
+            let steps = max_step.map_or(1, |d| steps_for(p, d));
+            let mut x = positioner.pose_stepped(p, blend, steps, &options)?;
+            if untangle {
+                untangle_model(
+                    &m,
+                    &positioner.bone,
+                    &positioner.prepared.region_of,
+                    &mut x,
+                    super::pose::UNTANGLE_TARGET,
+                );
+            }
+            Ok(x)
+        })
     };
     // Table I's figures over the elements the motion deforms: those whose shape (an edge or
     // diagonal length) changes at the sweep's largest angle. Elements that only move rigidly keep
@@ -214,11 +233,19 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
         })
         .collect();
     let blend_name = if args.rigid_only {
-        "bones only"
-    } else if args.rotation_aware {
-        "soft tissue by kriging, rotation-aware blend"
+        "bones only".to_string()
     } else {
-        "soft tissue by kriging"
+        let mut name = "soft tissue by kriging".to_string();
+        if args.rotation_aware {
+            name.push_str(", rotation-aware blend");
+        }
+        if let Some(d) = args.steps.stepped {
+            name.push_str(&format!(", in steps of {d} deg"));
+        }
+        if args.steps.untangle {
+            name.push_str(", untangled");
+        }
+        name
     };
     println!(
         "{} on {} ({blend_name}): the {} of {} elements it deforms; pre-processor metrics, Jacobian ratio at corner nodes",

@@ -8,15 +8,17 @@ mod positioner;
 mod prepare;
 mod rotational;
 mod table;
+mod untangle;
 
 pub use cache::CacheError;
 pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
 pub use pairs::{drifting, joint_pairs, merge, tolerance, Drift, NodePair};
-pub use positioner::{affines, bone_segments, Blend, Positioner, PositionerError};
+pub use positioner::{affines, bone_segments, steps_for, Blend, Positioner, PositionerError};
 pub use prepare::{
     home_segments, prepare, prepare_with_progress, rigid_table, PrepareError, PrepareOptions,
     Prepared, Region, RegionSetup,
 };
 pub use rotational::{pose_rotation_aware, RegionFrame};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};
+pub use untangle::{untangle, untangle_model, UntangleReport};

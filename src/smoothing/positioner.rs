@@ -12,6 +12,7 @@ use crate::kinematics::{
     Catalog, ModelSkeletonError, PointSpec, Pose, Posture, PostureError, Skeleton,
 };
 use crate::model::FeModel;
+use nalgebra::{Isometry3, Point3};
 
 #[derive(Debug, thiserror::Error)]
 pub enum PositionerError {
@@ -108,8 +109,11 @@ pub fn bone_segments(
 
 /// The segment transforms of a pose as the blend table takes them (3x4, row-major).
 pub fn affines(pose: &Pose) -> Vec<Affine> {
-    pose.world_from_segment
-        .iter()
+    isometries_to_affines(&pose.world_from_segment)
+}
+
+fn isometries_to_affines(isos: &[Isometry3<f64>]) -> Vec<Affine> {
+    isos.iter()
         .map(|iso| {
             let m = iso.to_homogeneous();
             [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)], m[(r, 3)]])
@@ -283,6 +287,85 @@ impl Positioner {
         Ok(out)
     }
 
+    /// Node positions in a posture reached in `steps` equal steps, the soft tissue re-kriged from
+    /// where the previous step left it (the paper's incremental positioning, automated): each step
+    /// is a small rotation, which a blend of the segments' motions follows without the shrinkage a
+    /// single large one causes. The first step uses the prepared table; every later one solves again
+    /// the regions whose segments move relative to each other in that step (the others move
+    /// rigidly). Posture-dependent, so for exports and sweeps, not for every slider move. `steps` 1
+    /// is [`Positioner::pose_with`].
+    pub fn pose_stepped(
+        &self,
+        posture: &Posture,
+        blend: Blend,
+        steps: usize,
+        options: &PrepareOptions,
+    ) -> Result<Vec<[f64; 3]>, PositionerError> {
+        let steps = steps.max(1);
+        let at = |k: usize| -> Result<Pose, PositionerError> {
+            let t = k as f64 / steps as f64;
+            let p = Posture {
+                description: None,
+                angles_deg: posture
+                    .angles_deg
+                    .iter()
+                    .map(|(m, a)| (m.clone(), a * t))
+                    .collect(),
+            };
+            Ok(self.skeleton.forward(&p)?)
+        };
+        let mut prev = at(1)?;
+        let mut x = Vec::new();
+        self.pose_transforms_into(&affines(&prev), blend, &mut x)?;
+        let segments = self.skeleton.segments.len();
+        for k in 2..=steps {
+            let next = at(k)?;
+            let delta: Vec<Isometry3<f64>> = next
+                .world_from_segment
+                .iter()
+                .zip(&prev.world_from_segment)
+                .map(|(n, p)| n * p.inverse())
+                .collect();
+            let mut regions = Vec::new();
+            let mut frames = Vec::new();
+            for (r, f) in self.regions.iter().zip(&self.frames) {
+                let moved = |c: [f64; 3]| {
+                    let q = prev.world_from_segment[f.proximal as usize] * Point3::from(c);
+                    [q.x, q.y, q.z]
+                };
+                let centre = moved(r.centre);
+                if !region_deforms(
+                    &x,
+                    &self.bone,
+                    &delta,
+                    centre,
+                    r.radius * (1.0 + options.bone_reach),
+                ) {
+                    continue;
+                }
+                regions.push(Region {
+                    centre,
+                    ..r.clone()
+                });
+                frames.push(RegionFrame {
+                    centre: moved(f.centre),
+                    proximal: f.proximal,
+                });
+            }
+            let prepared =
+                prepare_with_progress(&x, &self.bone, segments, &regions, options, &mut |_, _| {})?;
+            let d = isometries_to_affines(&delta);
+            x = match blend {
+                Blend::Kriging => prepared.table.pose(&d)?,
+                Blend::RotationAware => {
+                    pose_rotation_aware(&prepared.table, &prepared.region_of, &frames, &d)?
+                }
+            };
+            prev = next;
+        }
+        Ok(x)
+    }
+
     /// Node positions for segment transforms already computed (see [`affines`]), into `out`.
     pub fn pose_transforms_into(
         &self,
@@ -303,4 +386,50 @@ impl Positioner {
             }
         }
     }
+}
+
+/// Steps of at most `max_step_deg` degrees of any motion of `posture` (at least one).
+pub fn steps_for(posture: &Posture, max_step_deg: f64) -> usize {
+    let largest = posture
+        .angles_deg
+        .values()
+        .fold(0.0_f64, |m, a| m.max(a.abs()));
+    if max_step_deg > 0.0 && largest.is_finite() {
+        ((largest / max_step_deg).ceil() as usize).clamp(1, 1000)
+    } else {
+        1
+    }
+}
+
+/// Whether the bones within `reach` of `centre` move differently in `delta` (so the region's soft
+/// tissue deforms and must be solved).
+fn region_deforms(
+    x: &[[f64; 3]],
+    bone: &[Option<u32>],
+    delta: &[Isometry3<f64>],
+    centre: [f64; 3],
+    reach: f64,
+) -> bool {
+    let mut first: Option<&Isometry3<f64>> = None;
+    for (p, s) in x.iter().zip(bone) {
+        let Some(s) = s else { continue };
+        let d2 =
+            (p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) + (p[2] - centre[2]).powi(2);
+        if d2 >= reach * reach {
+            continue;
+        }
+        let Some(t) = delta.get(*s as usize) else {
+            continue;
+        };
+        match first {
+            None => first = Some(t),
+            Some(f) => {
+                let m = (f.to_homogeneous() - t.to_homogeneous()).abs().max();
+                if m > 1e-12 {
+                    return true;
+                }
+            }
+        }
+    }
+    false
 }

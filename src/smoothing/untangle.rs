@@ -1,0 +1,374 @@
+//! Untangling after a pose: the soft-tissue nodes of hexes whose scaled Jacobian fell below a target
+//! move, one at a time, to where the worst hex around them is best (a pattern search over 14
+//! directions with a shrinking step), the way an engineer fixes the last bad elements of a
+//! positioned model by hand. Bones, other fixed nodes and shells' nodes stay. A move is kept only
+//! when the worst hex at the node gets better (or stays and the hexes below 0.5 improve), and no
+//! edge may shrink below a fifth of its length before untangling, so elements cannot collapse.
+
+use std::collections::HashMap;
+
+use crate::body::hex_scaled_jacobian;
+use crate::model::{ElementKind, FeModel};
+
+/// What [`untangle`] did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UntangleReport {
+    /// Hexes below the target before and after.
+    pub below_before: usize,
+    pub below_after: usize,
+    /// Inverted hexes (scaled Jacobian at most 0) before and after.
+    pub inverted_before: usize,
+    pub inverted_after: usize,
+    /// Nodes moved at least once.
+    pub moved: usize,
+    pub sweeps: usize,
+}
+
+/// Untangle a posed model: the movable nodes are the soft tissue of the joint regions (`bone` has
+/// no segment for them, `region_of` a region), less the nodes of shells (the skin keeps its
+/// place). Only the model's hex8 elements are looked at; elements whose node ids do not resolve
+/// are skipped.
+pub fn untangle_model(
+    model: &FeModel,
+    bone: &[Option<u32>],
+    region_of: &[Option<u32>],
+    x: &mut [[f64; 3]],
+    target: f64,
+) -> UntangleReport {
+    let index: HashMap<u64, u32> = model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.id, i as u32))
+        .collect();
+    let mut shell = vec![false; model.nodes.len()];
+    let mut hexes = Vec::new();
+    for e in &model.elements {
+        let ids = e.node_ids();
+        let Some(nodes) = ids
+            .iter()
+            .map(|id| index.get(id).copied())
+            .collect::<Option<Vec<u32>>>()
+        else {
+            continue;
+        };
+        match e.kind {
+            ElementKind::Hex8 => {
+                if let Ok(h) = <[u32; 8]>::try_from(nodes) {
+                    hexes.push(h);
+                }
+            }
+            ElementKind::Quad4 | ElementKind::Tri3 => {
+                for v in nodes {
+                    shell[v as usize] = true;
+                }
+            }
+            _ => {}
+        }
+    }
+    let movable: Vec<bool> = (0..model.nodes.len())
+        .map(|i| {
+            bone.get(i).is_some_and(Option::is_none)
+                && region_of.get(i).is_some_and(Option::is_some)
+                && !shell[i]
+        })
+        .collect();
+    untangle(x, &hexes, &movable, target, 30)
+}
+
+/// Hex edges by local node pairs (LS-DYNA order).
+const EDGES: [[usize; 2]; 12] = [
+    [0, 1],
+    [1, 2],
+    [2, 3],
+    [3, 0],
+    [4, 5],
+    [5, 6],
+    [6, 7],
+    [7, 4],
+    [0, 4],
+    [1, 5],
+    [2, 6],
+    [3, 7],
+];
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+struct Mesh<'a> {
+    hexes: &'a [[u32; 8]],
+    node_hexes: Vec<Vec<u32>>,
+    /// Per node: the shortest allowed length of its edges.
+    min_edge: Vec<f64>,
+}
+
+impl Mesh<'_> {
+    fn points(&self, x: &[[f64; 3]], h: u32) -> [[f64; 3]; 8] {
+        self.hexes[h as usize].map(|v| x[v as usize])
+    }
+
+    fn sj(&self, x: &[[f64; 3]], h: u32) -> f64 {
+        let q = hex_scaled_jacobian(&self.points(x, h));
+        if q.is_nan() {
+            -1.0
+        } else {
+            q
+        }
+    }
+
+    /// (worst scaled Jacobian at node `v`, with an edge shorter than allowed counting as -2; the
+    /// sum of (0.5 - q)^2 over its hexes below 0.5).
+    fn quality(&self, x: &[[f64; 3]], v: usize) -> (f64, f64) {
+        let mut worst = f64::INFINITY;
+        let mut pen = 0.0;
+        for &h in &self.node_hexes[v] {
+            let hex = &self.hexes[h as usize];
+            let mut q = self.sj(x, h);
+            for e in EDGES {
+                let (a, b) = (hex[e[0]] as usize, hex[e[1]] as usize);
+                if (a == v || b == v) && dist(x[a], x[b]) < self.min_edge[v] {
+                    q = -2.0;
+                }
+            }
+            if q < 0.5 {
+                pen += (0.5 - q) * (0.5 - q);
+            }
+            worst = worst.min(q);
+        }
+        (worst, pen)
+    }
+}
+
+fn better(new: (f64, f64), old: (f64, f64)) -> bool {
+    new.0 > old.0 + 1e-12 || (new.0 >= old.0 && new.1 < old.1 - 1e-12)
+}
+
+/// Untangle the hexes of `hexes` (node indices into `x`) whose scaled Jacobian is below `target`,
+/// moving only nodes with `movable` set. Deterministic.
+pub fn untangle(
+    x: &mut [[f64; 3]],
+    hexes: &[[u32; 8]],
+    movable: &[bool],
+    target: f64,
+    max_sweeps: usize,
+) -> UntangleReport {
+    let n = x.len();
+    let valid: Vec<bool> = hexes
+        .iter()
+        .map(|h| h.iter().all(|&v| (v as usize) < n))
+        .collect();
+    let mut node_hexes: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (h, hex) in hexes.iter().enumerate() {
+        if valid[h] {
+            for &v in hex {
+                if movable.get(v as usize).copied().unwrap_or(false) {
+                    node_hexes[v as usize].push(h as u32);
+                }
+            }
+        }
+    }
+    for l in &mut node_hexes {
+        l.dedup();
+    }
+    let mut min_edge = vec![0.0; n];
+    for (v, list) in node_hexes.iter().enumerate() {
+        let mut shortest = f64::INFINITY;
+        for &h in list {
+            let hex = &hexes[h as usize];
+            for e in EDGES {
+                let (a, b) = (hex[e[0]] as usize, hex[e[1]] as usize);
+                if a == v || b == v {
+                    shortest = shortest.min(dist(x[a], x[b]));
+                }
+            }
+        }
+        min_edge[v] = if shortest.is_finite() {
+            0.2 * shortest
+        } else {
+            0.0
+        };
+    }
+    let mesh = Mesh {
+        hexes,
+        node_hexes,
+        min_edge,
+    };
+    let count = |x: &[[f64; 3]]| -> (usize, usize) {
+        let (mut below, mut inverted) = (0, 0);
+        for h in 0..hexes.len() {
+            if !valid[h] {
+                continue;
+            }
+            let q = mesh.sj(x, h as u32);
+            below += usize::from(q < target);
+            inverted += usize::from(q <= 0.0);
+        }
+        (below, inverted)
+    };
+    let (below_before, inverted_before) = count(x);
+    let mut report = UntangleReport {
+        below_before,
+        inverted_before,
+        ..UntangleReport::default()
+    };
+    let s3 = 1.0 / 3f64.sqrt();
+    let mut dirs: Vec<[f64; 3]> = vec![
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    for c in 0..8 {
+        dirs.push([
+            if c & 1 == 0 { s3 } else { -s3 },
+            if c & 2 == 0 { s3 } else { -s3 },
+            if c & 4 == 0 { s3 } else { -s3 },
+        ]);
+    }
+    let mut moved = vec![false; n];
+    for _ in 0..max_sweeps {
+        let mut nodes: Vec<usize> = Vec::new();
+        for (h, hex) in hexes.iter().enumerate() {
+            if valid[h] && mesh.sj(x, h as u32) < target {
+                nodes.extend(
+                    hex.iter()
+                        .map(|&v| v as usize)
+                        .filter(|&v| !mesh.node_hexes[v].is_empty()),
+                );
+            }
+        }
+        nodes.sort_unstable();
+        nodes.dedup();
+        if nodes.is_empty() {
+            break;
+        }
+        report.sweeps += 1;
+        let mut any = false;
+        for v in nodes {
+            let mut q = mesh.quality(x, v);
+            let mut step = 2.5 * mesh.min_edge[v];
+            let floor = 0.05 * mesh.min_edge[v];
+            let mut tries = 0;
+            while step > floor && tries < 60 {
+                tries += 1;
+                let base = x[v];
+                let mut best: Option<((f64, f64), [f64; 3])> = None;
+                for d in &dirs {
+                    x[v] = [
+                        base[0] + step * d[0],
+                        base[1] + step * d[1],
+                        base[2] + step * d[2],
+                    ];
+                    let qn = mesh.quality(x, v);
+                    if better(qn, q) && best.is_none_or(|(bq, _)| better(qn, bq)) {
+                        best = Some((qn, x[v]));
+                    }
+                }
+                match best {
+                    Some((qn, p)) => {
+                        x[v] = p;
+                        q = qn;
+                        moved[v] = true;
+                        any = true;
+                    }
+                    None => {
+                        x[v] = base;
+                        step *= 0.5;
+                    }
+                }
+            }
+        }
+        if !any {
+            break;
+        }
+    }
+    let (below_after, inverted_after) = count(x);
+    report.below_after = below_after;
+    report.inverted_after = inverted_after;
+    report.moved = moved.iter().filter(|&&m| m).count();
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 3x3x3 block of unit cubes whose 8 interior nodes are movable.
+    fn block() -> (Vec<[f64; 3]>, Vec<[u32; 8]>, Vec<bool>) {
+        let id = |i: usize, j: usize, k: usize| (k * 16 + j * 4 + i) as u32;
+        let mut x = Vec::new();
+        let mut movable = Vec::new();
+        for k in 0..4 {
+            for j in 0..4 {
+                for i in 0..4 {
+                    x.push([i as f64, j as f64, k as f64]);
+                    movable.push((1..3).contains(&i) && (1..3).contains(&j) && (1..3).contains(&k));
+                }
+            }
+        }
+        let mut hexes = Vec::new();
+        for k in 0..3 {
+            for j in 0..3 {
+                for i in 0..3 {
+                    hexes.push([
+                        id(i, j, k),
+                        id(i + 1, j, k),
+                        id(i + 1, j + 1, k),
+                        id(i, j + 1, k),
+                        id(i, j, k + 1),
+                        id(i + 1, j, k + 1),
+                        id(i + 1, j + 1, k + 1),
+                        id(i, j + 1, k + 1),
+                    ]);
+                }
+            }
+        }
+        (x, hexes, movable)
+    }
+
+    #[test]
+    fn a_node_pushed_through_its_neighbours_comes_back_and_nothing_stays_inverted() {
+        let (mut x, hexes, movable) = block();
+        // Interior node (1, 1, 1) pushed past (2, 2, 2): its hexes invert.
+        x[21] = [2.4, 2.3, 2.2];
+        let r = untangle(&mut x, &hexes, &movable, 0.2, 20);
+        assert!(r.inverted_before > 0, "{r:?}");
+        assert_eq!(r.inverted_after, 0, "{r:?}");
+        assert_eq!(r.below_after, 0, "{r:?}");
+        let worst = (0..hexes.len())
+            .map(|h| hex_scaled_jacobian(&hexes[h].map(|v| x[v as usize])))
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "{worst}");
+        // Fixed nodes did not move.
+        for (i, p) in x.iter().enumerate() {
+            if !movable[i] {
+                let id = i as f64;
+                let want = [id % 4.0, (id / 4.0).floor() % 4.0, (id / 16.0).floor()];
+                assert_eq!(*p, want, "node {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_good_mesh_is_left_alone() {
+        let (mut x, hexes, movable) = block();
+        let before = x.clone();
+        let r = untangle(&mut x, &hexes, &movable, 0.2, 20);
+        assert_eq!(x, before);
+        assert_eq!(r.moved, 0);
+        assert_eq!(r.sweeps, 0);
+    }
+
+    #[test]
+    fn with_nothing_movable_the_count_is_reported_and_nothing_moves() {
+        let (mut x, hexes, _) = block();
+        x[21] = [2.4, 2.3, 2.2];
+        let before = x.clone();
+        let r = untangle(&mut x, &hexes, &vec![false; x.len()], 0.2, 20);
+        assert_eq!(x, before);
+        assert!(r.inverted_after > 0 && r.inverted_after == r.inverted_before);
+    }
+}
