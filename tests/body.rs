@@ -359,6 +359,7 @@ fn bones_are_enclosed_by_flesh_and_joint_spaces_are_flesh() {
     let b = coarse();
     let kind: HashMap<u64, PartKind> = b.model.parts.iter().map(|p| (p.id, p.kind)).collect();
     let (_, of_part) = segments(b);
+    let pos = positions(b);
     const FACES: [[usize; 4]; 6] = [
         [0, 3, 2, 1],
         [4, 5, 6, 7],
@@ -368,6 +369,9 @@ fn bones_are_enclosed_by_flesh_and_joint_spaces_are_flesh() {
         [1, 2, 6, 5],
     ];
     let mut faces: HashMap<[u64; 4], Vec<u64>> = HashMap::new();
+    // Faces by corner positions: where a joint space is split from a bone, the two faces
+    // coincide without sharing nodes.
+    let mut by_place: HashMap<[[u64; 3]; 4], Vec<u64>> = HashMap::new();
     for e in b
         .model
         .elements
@@ -378,23 +382,46 @@ fn bones_are_enclosed_by_flesh_and_joint_spaces_are_flesh() {
             let mut key = f.map(|i| e.nodes[i]);
             key.sort_unstable();
             faces.entry(key).or_default().push(e.part);
+            let mut place = f.map(|i| pos[&e.nodes[i]].map(f64::to_bits));
+            place.sort_unstable();
+            by_place.entry(place).or_default().push(e.part);
         }
     }
+    let mut split = 0;
     for (key, parts) in &faces {
         if parts.iter().any(|p| kind[p] == PartKind::Bone) {
-            assert_eq!(parts.len(), 2, "bone face {key:?} on the outside");
-            let other = if kind[&parts[0]] == PartKind::Bone {
-                parts[1]
+            let others = if parts.len() == 2 {
+                parts.clone()
             } else {
-                parts[0]
+                // A bone face against a joint space: the joint space's face lies on it.
+                assert_eq!(parts.len(), 1, "bone face {key:?} in {} hexes", parts.len());
+                let mut place = key.map(|id| pos[&id].map(f64::to_bits));
+                place.sort_unstable();
+                let there = &by_place[&place];
+                assert_eq!(there.len(), 2, "bone face {key:?} on the outside");
+                let title = |id: u64| b.model.part(id).map_or("", |p| p.title.as_str());
+                let space = there.iter().copied().find(|&p| p != parts[0]);
+                assert!(
+                    space.is_some_and(|p| title(p).starts_with("joint space")),
+                    "bone face {key:?} is against part {:?}, not a joint space",
+                    space.map(title)
+                );
+                split += 1;
+                there.clone()
+            };
+            let other = if kind[&others[0]] == PartKind::Bone {
+                others[1]
+            } else {
+                others[0]
             };
             assert!(
-                other == parts[0] && other == parts[1] || kind[&other] == PartKind::Flesh,
+                other == others[0] && other == others[1] || kind[&other] == PartKind::Flesh,
                 "bone face {key:?} touches part {other} of kind {:?}",
                 kind[&other]
             );
         }
     }
+    assert!(split > 0, "no joint space is split from its bone");
     // No node belongs to bones of two segments.
     let mut seg_of_node: HashMap<u64, &str> = HashMap::new();
     for e in b
@@ -408,6 +435,102 @@ fn bones_are_enclosed_by_flesh_and_joint_spaces_are_flesh() {
             let prev = seg_of_node.entry(*n).or_insert(s);
             assert_eq!(*prev, s, "node {n} is in bones of {prev} and {s}");
         }
+    }
+}
+
+/// Joint spaces: no soft-tissue hex has nodes on both bones of an articulating pair (the knee's
+/// femur and tibia), every copied node lies where its bone node is, and the deck slides every
+/// joint space on its bone.
+#[test]
+fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
+    let b = coarse();
+    let catalog = repose::kinematics::Catalog::builtin().expect("joints");
+    let pairs = body::articulating_pairs(&catalog);
+    assert!(pairs.contains(&("femur_r".to_string(), "tibia_r".to_string())));
+    assert!(pairs.contains(&("humerus_l".to_string(), "radius_l".to_string())));
+    assert!(!pairs
+        .iter()
+        .any(|(a, b)| a.starts_with('c') && b.starts_with('c')));
+    let kind: HashMap<u64, PartKind> = b.model.parts.iter().map(|p| (p.id, p.kind)).collect();
+    let (_, of_part) = segments(b);
+    let mut bone_of: HashMap<u64, &str> = HashMap::new();
+    for e in &b.model.elements {
+        if kind[&e.part] == PartKind::Bone {
+            for n in e.node_ids() {
+                bone_of.insert(*n, of_part[&e.part].as_str());
+            }
+        }
+    }
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| kind[&e.part] == PartKind::Flesh)
+    {
+        let segs: HashSet<&str> = e
+            .node_ids()
+            .iter()
+            .filter_map(|n| bone_of.get(n).copied())
+            .collect();
+        for (x, y) in &pairs {
+            assert!(
+                !(segs.contains(x.as_str()) && segs.contains(y.as_str())),
+                "element {} touches {x} and {y}",
+                e.id
+            );
+        }
+    }
+    let spaces: Vec<&repose::model::Part> = b
+        .model
+        .parts
+        .iter()
+        .filter(|p| p.title.starts_with("joint space "))
+        .collect();
+    assert_eq!(spaces.len(), b.cavities.parts.len());
+    for side in ["_l", "_r"] {
+        assert!(
+            spaces.iter().any(|p| p.title
+                == format!("joint space femur{side} against tibia{side}")
+                || p.title == format!("joint space tibia{side} against femur{side}")),
+            "no knee joint space on side {side}"
+        );
+    }
+    // Copies: coincident with a bone node, used only by joint-space hexes.
+    let pos = positions(b);
+    let bone_places: HashSet<[u64; 3]> = bone_of.keys().map(|n| pos[n].map(f64::to_bits)).collect();
+    let max_original = b.model.nodes.len() as u64 - b.cavities.split_nodes as u64;
+    let mut copies = 0;
+    for e in &b.model.elements {
+        for n in e.node_ids() {
+            if *n > max_original {
+                copies += 1;
+                assert!(
+                    bone_places.contains(&pos[n].map(f64::to_bits)),
+                    "copy {n} lies on no bone"
+                );
+                assert!(b
+                    .model
+                    .part(e.part)
+                    .is_some_and(|p| p.title.starts_with("joint space ")));
+            }
+        }
+    }
+    assert!(copies >= b.cavities.split_nodes);
+    let contacts = b
+        .model
+        .verbatim
+        .iter()
+        .filter(|v| v.keyword == "*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE_ID")
+        .count();
+    assert_eq!(contacts, spaces.len());
+    for p in &spaces {
+        let set = b
+            .model
+            .part_sets
+            .iter()
+            .find(|s| s.id == 1000 + p.id)
+            .expect("part set");
+        assert!(!set.parts.is_empty() && set.parts.iter().all(|q| kind[q] == PartKind::Bone));
     }
 }
 

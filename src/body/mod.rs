@@ -9,6 +9,7 @@
 
 mod binding;
 mod bones;
+mod cavity;
 mod geom;
 mod grid;
 mod mesh;
@@ -17,7 +18,8 @@ mod source;
 mod surface;
 
 pub use binding::{Binding, LandmarkDef, Segment};
-pub use quality::{hex_scaled_jacobian, BodyReport};
+pub use cavity::{articulating_pairs, CavityReport};
+pub use quality::{hex_scaled_jacobian, hex_tangle, BodyReport};
 pub use source::{load as load_source, parse_obj, parse_rig, Skin, Source};
 
 use crate::model::FeModel;
@@ -37,6 +39,8 @@ pub enum BodyError {
     EmptyCore,
     #[error("the bone '{bone}' found no room in the flesh at this grid size")]
     NoRoomForBone { bone: String },
+    #[error("the joint files: {0}")]
+    Joints(String),
     #[error("the grid would hold {cells} cells, more than {limit}")]
     TooLarge { cells: usize, limit: usize },
 }
@@ -83,6 +87,8 @@ pub struct Body {
     pub model: FeModel,
     pub binding: Binding,
     pub report: BodyReport,
+    /// The joint spaces split from their bones.
+    pub cavities: CavityReport,
 }
 
 /// Build the reference body from the skin OBJ and rig JSON bytes. Deterministic.
@@ -99,12 +105,16 @@ pub fn build_from(source: &Source, h: f64) -> Result<Body, BodyError> {
     let placed = bones::place(&core, &joints, &domain)?;
     let mut hexmesh = mesh::assemble(&core, &domain, &placed);
     mesh::improve(&mut hexmesh, &domain);
-    let model = mesh::to_model(&hexmesh, &placed);
+    let mut model = mesh::to_model(&hexmesh, &placed);
     let binding = binding::make(&model, &hexmesh, &placed, &joints, &domain);
+    let catalog =
+        crate::kinematics::Catalog::builtin().map_err(|e| BodyError::Joints(e.to_string()))?;
+    let cavities = cavity::open(&mut model, &binding, &catalog);
     let report = quality::report(&model, &domain, h);
     Ok(Body {
         model,
         binding,
         report,
+        cavities,
     })
 }

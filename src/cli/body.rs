@@ -114,7 +114,17 @@ pub fn run(level: &str, anny: Option<&Path>, output: &Path, report: bool) -> Res
             output.display()
         ),
     }
+    let c = &body.cavities;
+    println!(
+        "joint spaces: {} parts, {} hexes, {} bone nodes split off",
+        c.parts.len(),
+        c.parts.iter().map(|p| p.1).sum::<usize>(),
+        c.split_nodes
+    );
     if report {
+        for (title, hexes) in &c.parts {
+            println!("  {title}: {hexes} hexes");
+        }
         println!("{}", serde_json::to_string_pretty(&body.report)?);
     }
     Ok(())

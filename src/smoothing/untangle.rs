@@ -1,13 +1,16 @@
-//! Untangling after a pose: the soft-tissue nodes of hexes whose scaled Jacobian fell below a target
-//! move, one at a time, to where the worst hex around them is best (a pattern search over 14
-//! directions with a shrinking step), the way an engineer fixes the last bad elements of a
-//! positioned model by hand. Bones, other fixed nodes and shells' nodes stay. A move is kept only
-//! when the worst hex at the node gets better (or stays and the hexes below 0.5 improve), and no
-//! edge may shrink below a fifth of its length before untangling, so elements cannot collapse.
+//! Untangling after a pose, the way an engineer fixes the last bad elements of a positioned model
+//! by hand, automated: the soft-tissue nodes of hexes whose scaled Jacobian fell below a target
+//! move to where their hexes are untangled. The objective of a move is the sum over the hexes it
+//! touches of the untangling measure of [`hex_tangle`] (every corner's normalised Jacobian short of
+//! the target, summed: 0 when all reach it), so a move that spoils a good neighbour pays for it.
+//! Moves are pattern searches (14 directions, shrinking step) of single nodes, then of the movable
+//! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one).
+//! Bones, other fixed nodes and shells' nodes stay, and no edge may shrink below a fifth of its
+//! length before untangling, so elements cannot collapse. Sweeps repeat while anything improves.
 
 use std::collections::HashMap;
 
-use crate::body::hex_scaled_jacobian;
+use crate::body::{hex_scaled_jacobian, hex_tangle};
 use crate::model::{ElementKind, FeModel};
 
 /// What [`untangle`] did.
@@ -73,8 +76,18 @@ pub fn untangle_model(
                 && !shell[i]
         })
         .collect();
-    untangle(x, &hexes, &movable, target, 30)
+    untangle(x, &hexes, &movable, target, 200)
 }
+
+/// Hex faces by local nodes (LS-DYNA order).
+const FACES: [[usize; 4]; 6] = [
+    [0, 3, 2, 1],
+    [4, 5, 6, 7],
+    [0, 1, 5, 4],
+    [2, 3, 7, 6],
+    [0, 4, 7, 3],
+    [1, 2, 6, 5],
+];
 
 /// Hex edges by local node pairs (LS-DYNA order).
 const EDGES: [[usize; 2]; 12] = [
@@ -117,31 +130,91 @@ impl Mesh<'_> {
         }
     }
 
-    /// (worst scaled Jacobian at node `v`, with an edge shorter than allowed counting as -2; the
-    /// sum of (0.5 - q)^2 over its hexes below 0.5).
-    fn quality(&self, x: &[[f64; 3]], v: usize) -> (f64, f64) {
-        let mut worst = f64::INFINITY;
-        let mut pen = 0.0;
-        for &h in &self.node_hexes[v] {
+    /// The hexes at any node of `group`, each once.
+    fn hexes_at(&self, group: &[usize]) -> Vec<u32> {
+        let mut hs: Vec<u32> = group
+            .iter()
+            .flat_map(|&v| self.node_hexes[v].iter().copied())
+            .collect();
+        hs.sort_unstable();
+        hs.dedup();
+        hs
+    }
+
+    /// The sum of the untangling measures (see [`hex_tangle`]: 0 when every corner reaches the
+    /// target, more negative the worse) of `hs`; `None` when an edge at a node of `group` is
+    /// shorter than allowed.
+    fn tangle(&self, x: &[[f64; 3]], group: &[usize], hs: &[u32], target: f64) -> Option<f64> {
+        let mut tangle = 0.0;
+        for &h in hs {
             let hex = &self.hexes[h as usize];
-            let mut q = self.sj(x, h);
             for e in EDGES {
                 let (a, b) = (hex[e[0]] as usize, hex[e[1]] as usize);
-                if (a == v || b == v) && dist(x[a], x[b]) < self.min_edge[v] {
-                    q = -2.0;
+                for &v in group {
+                    if (a == v || b == v) && dist(x[a], x[b]) < self.min_edge[v] {
+                        return None;
+                    }
                 }
             }
-            if q < 0.5 {
-                pen += (0.5 - q) * (0.5 - q);
-            }
-            worst = worst.min(q);
+            tangle += hex_tangle(&self.points(x, h), target);
         }
-        (worst, pen)
+        Some(tangle)
     }
-}
 
-fn better(new: (f64, f64), old: (f64, f64)) -> bool {
-    new.0 > old.0 + 1e-12 || (new.0 >= old.0 && new.1 < old.1 - 1e-12)
+    /// Pattern search: translate the nodes of `group` together along 14 directions with a
+    /// shrinking step while the untangling measure of their hexes improves. Whether it moved.
+    fn search(&self, x: &mut [[f64; 3]], group: &[usize], target: f64, dirs: &[[f64; 3]]) -> bool {
+        let hs = self.hexes_at(group);
+        let Some(mut q) = self.tangle(x, group, &hs, target) else {
+            return false;
+        };
+        if q >= 0.0 {
+            return false;
+        }
+        let unit = group
+            .iter()
+            .map(|&v| self.min_edge[v])
+            .fold(f64::INFINITY, f64::min);
+        let mut step = 10.0 * unit;
+        let floor = 0.05 * unit;
+        let base: Vec<[f64; 3]> = group.iter().map(|&v| x[v]).collect();
+        let mut offset = [0.0; 3];
+        let mut moved = false;
+        let mut tries = 0;
+        let place = |x: &mut [[f64; 3]], o: [f64; 3]| {
+            for (k, &v) in group.iter().enumerate() {
+                x[v] = [base[k][0] + o[0], base[k][1] + o[1], base[k][2] + o[2]];
+            }
+        };
+        while step > floor && tries < 60 && q < 0.0 {
+            tries += 1;
+            let mut best: Option<(f64, [f64; 3])> = None;
+            for d in dirs {
+                let o = [
+                    offset[0] + step * d[0],
+                    offset[1] + step * d[1],
+                    offset[2] + step * d[2],
+                ];
+                place(x, o);
+                let Some(qn) = self.tangle(x, group, &hs, target) else {
+                    continue;
+                };
+                if qn > q + 1e-12 && best.is_none_or(|(bq, _)| qn > bq) {
+                    best = Some((qn, o));
+                }
+            }
+            match best {
+                Some((qn, o)) => {
+                    offset = o;
+                    q = qn;
+                    moved = true;
+                }
+                None => step *= 0.5,
+            }
+            place(x, offset);
+        }
+        moved
+    }
 }
 
 /// Untangle the hexes of `hexes` (node indices into `x`) whose scaled Jacobian is below `target`,
@@ -196,10 +269,7 @@ pub fn untangle(
     };
     let count = |x: &[[f64; 3]]| -> (usize, usize) {
         let (mut below, mut inverted) = (0, 0);
-        for h in 0..hexes.len() {
-            if !valid[h] {
-                continue;
-            }
+        for (h, _) in valid.iter().enumerate().filter(|(_, &ok)| ok) {
             let q = mesh.sj(x, h as u32);
             below += usize::from(q < target);
             inverted += usize::from(q <= 0.0);
@@ -230,54 +300,51 @@ pub fn untangle(
     }
     let mut moved = vec![false; n];
     for _ in 0..max_sweeps {
-        let mut nodes: Vec<usize> = Vec::new();
-        for (h, hex) in hexes.iter().enumerate() {
-            if valid[h] && mesh.sj(x, h as u32) < target {
-                nodes.extend(
-                    hex.iter()
-                        .map(|&v| v as usize)
-                        .filter(|&v| !mesh.node_hexes[v].is_empty()),
-                );
-            }
-        }
-        nodes.sort_unstable();
-        nodes.dedup();
-        if nodes.is_empty() {
+        let bad: Vec<usize> = (0..hexes.len())
+            .filter(|&h| valid[h] && mesh.sj(x, h as u32) < target)
+            .collect();
+        if bad.is_empty() {
             break;
         }
         report.sweeps += 1;
-        let mut any = false;
-        for v in nodes {
-            let mut q = mesh.quality(x, v);
-            let mut step = 2.5 * mesh.min_edge[v];
-            let floor = 0.05 * mesh.min_edge[v];
-            let mut tries = 0;
-            while step > floor && tries < 60 {
-                tries += 1;
-                let base = x[v];
-                let mut best: Option<((f64, f64), [f64; 3])> = None;
-                for d in &dirs {
-                    x[v] = [
-                        base[0] + step * d[0],
-                        base[1] + step * d[1],
-                        base[2] + step * d[2],
-                    ];
-                    let qn = mesh.quality(x, v);
-                    if better(qn, q) && best.is_none_or(|(bq, _)| better(qn, bq)) {
-                        best = Some((qn, x[v]));
-                    }
+        // Single nodes first, then the movable nodes of each bad hex's faces and of the whole hex
+        // moved together (a sheared or folded layer needs its nodes to move as one).
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        let mut singles: Vec<usize> = bad
+            .iter()
+            .flat_map(|&h| hexes[h].iter().map(|&v| v as usize))
+            .filter(|&v| !mesh.node_hexes[v].is_empty())
+            .collect();
+        singles.sort_unstable();
+        singles.dedup();
+        groups.extend(singles.into_iter().map(|v| vec![v]));
+        for &h in &bad {
+            let hex = hexes[h];
+            for face in FACES {
+                let g: Vec<usize> = face
+                    .iter()
+                    .map(|&l| hex[l] as usize)
+                    .filter(|&v| !mesh.node_hexes[v].is_empty())
+                    .collect();
+                if g.len() >= 2 {
+                    groups.push(g);
                 }
-                match best {
-                    Some((qn, p)) => {
-                        x[v] = p;
-                        q = qn;
-                        moved[v] = true;
-                        any = true;
-                    }
-                    None => {
-                        x[v] = base;
-                        step *= 0.5;
-                    }
+            }
+            let g: Vec<usize> = hex
+                .iter()
+                .map(|&v| v as usize)
+                .filter(|&v| !mesh.node_hexes[v].is_empty())
+                .collect();
+            if g.len() >= 2 {
+                groups.push(g);
+            }
+        }
+        let mut any = false;
+        for g in &groups {
+            if mesh.search(x, g, target, &dirs) {
+                any = true;
+                for &v in g {
+                    moved[v] = true;
                 }
             }
         }
@@ -367,7 +434,8 @@ mod tests {
         let (mut x, hexes, _) = block();
         x[21] = [2.4, 2.3, 2.2];
         let before = x.clone();
-        let r = untangle(&mut x, &hexes, &vec![false; x.len()], 0.2, 20);
+        let fixed = vec![false; x.len()];
+        let r = untangle(&mut x, &hexes, &fixed, 0.2, 20);
         assert_eq!(x, before);
         assert!(r.inverted_after > 0 && r.inverted_after == r.inverted_before);
     }
