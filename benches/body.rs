@@ -35,9 +35,10 @@ fn main() {
         levels = vec![Level::Coarse, Level::Standard];
     }
     println!(
-        "| level | grid mm | nodes | hex8 | quad4 | penta6 | tet4 | inverted | min SJ | p5 SJ | median SJ | min edge mm | max edge ratio | min dt ms | skin->mesh mm | mesh->skin mm | build s |"
+        "| level | grid mm | nodes | hex8 | quad4 | penta6 | tet4 | inverted (hex / skin) | min SJ | p5 SJ | median SJ | min skin SJ | min edge mm | max edge ratio | min dt ms | skin->mesh mm | mesh->skin mm | build s |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut failed = false;
     for level in levels {
         let t = Instant::now();
         let b = match body::build(&obj, &rig, level) {
@@ -50,9 +51,10 @@ fn main() {
         let s = t.elapsed().as_secs_f64();
         let r = &b.report;
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.2} | {:.1} | {:.2e} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} / {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {:.1} | {:.2e} | {:.1} | {:.1} | {:.1} |",
             level.name(), r.grid_mm, r.nodes, r.hex8, r.quad4, r.penta6, r.tet4, r.inverted,
-            r.min_scaled_jacobian, r.p05_scaled_jacobian, r.median_scaled_jacobian, r.min_edge_mm,
+            r.skin_inverted, r.min_scaled_jacobian, r.p05_scaled_jacobian,
+            r.median_scaled_jacobian, r.min_skin_scaled_jacobian, r.min_edge_mm,
             r.max_edge_ratio, r.min_time_step_ms, r.skin_to_mesh_mm, r.mesh_to_skin_mm, s
         );
         // Landmarks: inside or on a hex of a bone part (bone hexes are grid cubes), and mirrored.
@@ -104,11 +106,38 @@ fn main() {
             level.name(),
             lm.len()
         );
+        // The floors of the issue: no inverted solid or folded or inward-facing skin shell,
+        // scaled Jacobian at least 0.2, no edge under a tenth of the grid, every landmark on its
+        // bone, left and right within 1 mm.
+        let floors = [
+            (r.inverted == 0, "an inverted solid"),
+            (r.skin_inverted == 0, "a folded skin quad"),
+            (r.skin_misoriented == 0, "a skin quad facing into its hex"),
+            (
+                r.min_scaled_jacobian >= 0.2,
+                "a solid below scaled Jacobian 0.2",
+            ),
+            (
+                r.min_edge_mm >= 0.1 * r.grid_mm,
+                "an edge under a tenth of the grid",
+            ),
+            (inside == lm.len(), "a landmark off its bone"),
+            (mirror <= 1.0, "left and right landmarks over 1 mm apart"),
+        ];
+        for (ok, what) in floors {
+            if !ok {
+                eprintln!("{}: FAILS: {what}", level.name());
+                failed = true;
+            }
+        }
         eprintln!(
             "{}: worst solid at {:.0?}, farthest skin vertex at {:.0?}",
             level.name(),
             r.worst_at,
             r.skin_worst_at
         );
+    }
+    if failed {
+        std::process::exit(1);
     }
 }

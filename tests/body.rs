@@ -446,6 +446,107 @@ fn skin_is_closed_and_shares_nodes_with_the_flesh() {
     assert!(skin_nodes.is_subset(&solid_nodes));
 }
 
+/// Every skin quad: not folded (Verdict's quad scaled Jacobian, as `repose quality` reports it,
+/// positive) and facing out of the hex it caps. Returns the worst quad scaled Jacobian.
+fn check_skin_shells(b: &Body) -> f64 {
+    let pos = positions(b);
+    let key = |f: [u64; 4]| {
+        let mut k = f;
+        k.sort_unstable();
+        k
+    };
+    const FACES: [[usize; 4]; 6] = [
+        [0, 3, 2, 1],
+        [4, 5, 6, 7],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 4, 7, 3],
+        [1, 2, 6, 5],
+    ];
+    let mut capped: HashMap<[u64; 4], Vec<[f64; 3]>> = HashMap::new();
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Hex8)
+    {
+        let n = e.node_ids();
+        let p = hex_points(&pos, e);
+        for f in FACES {
+            capped
+                .entry(key(f.map(|i| n[i])))
+                .or_default()
+                .push(centroid(&p));
+        }
+    }
+    let mut worst = f64::INFINITY;
+    let mut count = 0;
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Quad4)
+    {
+        let n = e.node_ids();
+        let p: Vec<[f64; 3]> = n.iter().map(|id| pos[id]).collect();
+        let q = repose::quality::element_quality(ElementKind::Quad4, &p)
+            .expect("quad")
+            .scaled_jacobian;
+        assert!(q > 0.0, "skin quad {} folded (scaled Jacobian {q})", e.id);
+        worst = worst.min(q);
+        let hexes = &capped[&key([n[0], n[1], n[2], n[3]])];
+        assert_eq!(
+            hexes.len(),
+            1,
+            "skin quad {} caps {} hexes",
+            e.id,
+            hexes.len()
+        );
+        let d = |a: [f64; 3], c: [f64; 3]| [a[0] - c[0], a[1] - c[1], a[2] - c[2]];
+        let (u, w) = (d(p[2], p[0]), d(p[3], p[1]));
+        let normal = [
+            u[1] * w[2] - u[2] * w[1],
+            u[2] * w[0] - u[0] * w[2],
+            u[0] * w[1] - u[1] * w[0],
+        ];
+        let out = d(centroid(&p), hexes[0]);
+        let along: f64 = (0..3).map(|a| normal[a] * out[a]).sum();
+        assert!(along > 0.0, "skin quad {} faces into its hex", e.id);
+        count += 1;
+    }
+    assert!(count > 4_000, "{count} skin quads");
+    worst
+}
+
+fn centroid(p: &[[f64; 3]]) -> [f64; 3] {
+    let mut c = [0.0; 3];
+    for q in p {
+        for a in 0..3 {
+            c[a] += q[a] / p.len() as f64;
+        }
+    }
+    c
+}
+
+#[test]
+fn skin_shells_are_not_folded_and_face_out() {
+    let b = coarse();
+    let worst = check_skin_shells(b);
+    assert!(worst >= 0.2, "worst skin quad scaled Jacobian {worst}");
+    assert_eq!(b.report.skin_inverted, 0);
+    assert_eq!(b.report.skin_misoriented, 0);
+}
+
+/// The standard level once folded a skin quad at the right thumb (where the mitten capsule meets
+/// the skin), invisible to the hex checks.
+#[test]
+fn standard_skin_shells_are_not_folded_and_face_out() {
+    let b = standard();
+    let worst = check_skin_shells(b);
+    assert!(worst >= 0.2, "worst skin quad scaled Jacobian {worst}");
+    assert_eq!(b.report.skin_inverted, 0);
+}
+
 #[test]
 fn head_hands_and_feet_exist() {
     let b = coarse();

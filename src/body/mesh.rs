@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use super::bones::{Placed, FLESH};
 use super::geom::{add, dist, scale, sub, V3};
 use super::grid::{Core, Domain};
-use super::quality::{hex_scaled_jacobian, hex_tangle, HEX_EDGES};
+use super::quality::{hex_scaled_jacobian, hex_tangle, quad_scaled_jacobian, HEX_EDGES};
 use crate::model::{
     Element, ElementKind, FeModel, Material, Node, Part, PartKind, Section, SectionKind,
 };
@@ -142,9 +142,10 @@ pub fn assemble(core: &Core, d: &Domain, placed: &Placed) -> HexMesh {
     m
 }
 
-/// Node to hex incidence and node neighbours (hex edges; surface nodes: quad edges).
+/// Node to hex and skin quad incidence and node neighbours (hex edges; surface nodes: quad edges).
 struct Adjacency {
     node_hexes: Vec<Vec<u32>>,
+    node_quads: Vec<Vec<u32>>,
     neighbours: Vec<Vec<u32>>,
 }
 
@@ -172,8 +173,15 @@ fn adjacency(m: &HexMesh) -> Adjacency {
         v.sort_unstable();
         v.dedup();
     }
+    let mut node_quads = vec![Vec::new(); n];
+    for (q, quad) in m.quads.iter().enumerate() {
+        for &v in quad {
+            node_quads[v as usize].push(q as u32);
+        }
+    }
     Adjacency {
         node_hexes,
+        node_quads,
         neighbours,
     }
 }
@@ -182,6 +190,21 @@ fn hex_points(m: &HexMesh, h: u32) -> [V3; 8] {
     m.hexes[h as usize].map(|v| m.pos[v as usize])
 }
 
+fn quad_points(m: &HexMesh, q: u32) -> [V3; 4] {
+    m.quads[q as usize].map(|v| m.pos[v as usize])
+}
+
+/// The skin quads at node `v`, worst scaled Jacobian (infinity for none).
+fn node_skin_quality(m: &HexMesh, adj: &Adjacency, v: usize) -> f64 {
+    adj.node_quads[v]
+        .iter()
+        .map(|&q| quad_scaled_jacobian(&quad_points(m, q)))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The goal for skin quads: the final pass lifts the nodes of any quad below it.
+const SKIN_GOAL: f64 = 0.3;
+
 /// The quality of the hexes at node `v`: their worst scaled Jacobian, where an incident edge
 /// shorter than `min_edge` counts as `l / min_edge - 1` (the barrier), and a penalty
 /// sum of (0.5 - q)^2 over those below 0.5.
@@ -189,23 +212,30 @@ fn node_quality(m: &HexMesh, adj: &Adjacency, v: usize, min_edge: f64) -> (f64, 
     let mut q = f64::INFINITY;
     let mut pen = 0.0;
     for &h in &adj.node_hexes[v] {
-        let p = hex_points(m, h);
-        let mut qh = hex_scaled_jacobian(&p);
-        let hex = &m.hexes[h as usize];
-        for e in HEX_EDGES {
-            if hex[e[0]] as usize == v || hex[e[1]] as usize == v {
-                let l = dist(p[e[0]], p[e[1]]);
-                if l < min_edge {
-                    qh = qh.min(l / min_edge - 1.0);
-                }
-            }
-        }
+        let qh = hex_node_quality(m, h, v, min_edge);
         if qh < 0.5 {
             pen += (0.5 - qh) * (0.5 - qh);
         }
         q = q.min(qh);
     }
     (q, pen)
+}
+
+/// Hex `h`'s scaled Jacobian, or the edge barrier `l / min_edge - 1` of an edge at node `v`
+/// shorter than `min_edge`, whichever is lower.
+fn hex_node_quality(m: &HexMesh, h: u32, v: usize, min_edge: f64) -> f64 {
+    let p = hex_points(m, h);
+    let mut qh = hex_scaled_jacobian(&p);
+    let hex = &m.hexes[h as usize];
+    for e in HEX_EDGES {
+        if hex[e[0]] as usize == v || hex[e[1]] as usize == v {
+            let l = dist(p[e[0]], p[e[1]]);
+            if l < min_edge {
+                qh = qh.min(l / min_edge - 1.0);
+            }
+        }
+    }
+    qh
 }
 
 fn better(new: (f64, f64), old: (f64, f64)) -> bool {
@@ -312,6 +342,100 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
                 if hex_scaled_jacobian(&hex_points(m, hi as u32)) < 0.2 {
                     optimise_face(m, &adj, hi, min_edge, 4);
                     optimise_face(m, &adj, hi, min_edge, 0);
+                }
+            }
+        }
+    }
+    lift_skin(m, &adj, d, min_edge);
+}
+
+/// The skin pass: every outer node of a skin quad below [`SKIN_GOAL`] (a shell folded or pinched
+/// where the pillow layer turns a crease, such as the mitten's edge at the thumb) is moved by
+/// pattern search to raise the worst of its quads and hexes (each capped at the goal), keeping
+/// each of its hexes at or above its current quality (or the goal, if that is lower) and the edge
+/// barrier, and staying within `0.4 h` of the surface. Worst quads first; a few sweeps, since lifting one quad can lower its neighbour.
+fn lift_skin(m: &mut HexMesh, adj: &Adjacency, d: &Domain, min_edge: f64) {
+    let h = d.h;
+    let slack = 0.4 * h;
+    for _sweep in 0..4 {
+        let mut nodes: Vec<(f64, usize)> = Vec::new();
+        let mut mark = vec![false; m.pos.len()];
+        for (qi, quad) in m.quads.iter().enumerate() {
+            let q = quad_scaled_jacobian(&quad_points(m, qi as u32));
+            if q < SKIN_GOAL {
+                for &v in quad {
+                    let v = v as usize;
+                    if !mark[v] && !m.frozen[v] {
+                        mark[v] = true;
+                        nodes.push((q, v));
+                    }
+                }
+            }
+        }
+        if nodes.is_empty() {
+            return;
+        }
+        nodes.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for &(_, v) in &nodes {
+            // Each hex at the node keeps its quality, or the goal if that is lower.
+            let floors: Vec<f64> = adj.node_hexes[v]
+                .iter()
+                .map(|&hx| hex_node_quality(m, hx, v, min_edge).min(SKIN_GOAL))
+                .collect();
+            let score = |m: &HexMesh| -> Option<(f64, f64)> {
+                let mut worst = f64::INFINITY;
+                for (&hx, &f) in adj.node_hexes[v].iter().zip(&floors) {
+                    let q = hex_node_quality(m, hx, v, min_edge);
+                    if q < f {
+                        return None;
+                    }
+                    worst = worst.min(q);
+                }
+                let skin = node_skin_quality(m, adj, v).min(SKIN_GOAL);
+                Some((skin.min(worst.min(SKIN_GOAL)), skin + worst))
+            };
+            let Some(mut best) = score(m) else {
+                continue;
+            };
+            let mut step = 0.3 * h;
+            let mut tries = 0;
+            while best.0 < SKIN_GOAL && step > 0.01 * h && tries < 80 {
+                tries += 1;
+                let base = m.pos[v];
+                let mut found: Option<((f64, f64), V3)> = None;
+                for c in 0..27 {
+                    if c == 13 {
+                        continue;
+                    }
+                    let dir = super::geom::normalize([
+                        (c % 3) as f64 - 1.0,
+                        ((c / 3) % 3) as f64 - 1.0,
+                        (c / 9) as f64 - 1.0,
+                    ]);
+                    let mut p = add(base, scale(dir, step));
+                    if m.surface[v] {
+                        let s = d.project(p);
+                        if dist(s, p) > slack {
+                            p = s;
+                        }
+                    }
+                    m.pos[v] = p;
+                    if let Some(sc) = score(m) {
+                        let gain = sc.0 > best.0 || (sc.0 == best.0 && sc.1 > best.1);
+                        let top =
+                            found.is_none_or(|(f, _)| sc.0 > f.0 || (sc.0 == f.0 && sc.1 > f.1));
+                        if gain && top {
+                            found = Some((sc, p));
+                        }
+                    }
+                }
+                m.pos[v] = base;
+                match found {
+                    Some((sc, p)) => {
+                        m.pos[v] = p;
+                        best = sc;
+                    }
+                    None => step *= 0.5,
                 }
             }
         }
@@ -642,5 +766,120 @@ pub fn to_model(m: &HexMesh, placed: &Placed) -> FeModel {
         sections,
         materials,
         ..FeModel::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::surface::Surface;
+
+    /// A box [-40, 40] x [-40, 40] x [-40, 0]: the pillow layer below caps its top face.
+    fn slab_domain(h: f64) -> Domain {
+        let v: Vec<V3> = (0..8)
+            .map(|i| {
+                [
+                    if i & 1 == 0 { -40.0 } else { 40.0 },
+                    if (i >> 1) & 1 == 0 { -40.0 } else { 40.0 },
+                    if (i >> 2) & 1 == 0 { -40.0 } else { 0.0 },
+                ]
+            })
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let mut t = Vec::new();
+        for q in quads {
+            t.push([q[0], q[1], q[2]]);
+            t.push([q[0], q[2], q[3]]);
+        }
+        Domain {
+            skin: Surface::new(v, t, 10.0),
+            mittens: Vec::new(),
+            fills: Vec::new(),
+            h,
+            origin: [-40.0, -40.0, -40.0],
+            n: [8, 8, 4],
+        }
+    }
+
+    /// 2 x 2 pillow hexes under the slab's top, the skin quads their outer faces.
+    fn patch(h: f64) -> HexMesh {
+        let mut m = HexMesh {
+            pos: Vec::new(),
+            hexes: Vec::new(),
+            hex_cell: Vec::new(),
+            quads: Vec::new(),
+            surface: Vec::new(),
+            frozen: Vec::new(),
+            grid_node: HashMap::new(),
+        };
+        for layer in 0..2 {
+            for j in 0..3 {
+                for i in 0..3 {
+                    let z = if layer == 0 { -h } else { 0.0 };
+                    m.pos.push([(i as f64 - 1.0) * h, (j as f64 - 1.0) * h, z]);
+                    m.surface.push(layer == 1);
+                    m.frozen.push(layer == 0);
+                }
+            }
+        }
+        let id = |layer: u32, i: u32, j: u32| layer * 9 + j * 3 + i;
+        for j in 0..2 {
+            for i in 0..2 {
+                let f = |l| {
+                    [
+                        id(l, i, j),
+                        id(l, i + 1, j),
+                        id(l, i + 1, j + 1),
+                        id(l, i, j + 1),
+                    ]
+                };
+                let (b, t) = (f(0), f(1));
+                m.hexes
+                    .push([b[0], b[1], b[2], b[3], t[0], t[1], t[2], t[3]]);
+                m.hex_cell.push(u32::MAX);
+                m.quads.push(t);
+            }
+        }
+        m
+    }
+
+    fn worst_quad(m: &HexMesh) -> f64 {
+        (0..m.quads.len())
+            .map(|q| quad_scaled_jacobian(&quad_points(m, q as u32)))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn the_skin_pass_unfolds_a_folded_skin_quad_without_inverting_a_hex() {
+        let h = 10.0;
+        let d = slab_domain(h);
+        let mut m = patch(h);
+        // Pull the middle outer node across its neighbours' diagonal: the quads around it fold.
+        m.pos[13] = [8.0, 8.0, 0.0];
+        assert!(worst_quad(&m) <= 0.0, "{}", worst_quad(&m));
+        let adj = adjacency(&m);
+        lift_skin(&mut m, &adj, &d, 0.15 * h);
+        assert!(worst_quad(&m) >= SKIN_GOAL, "{}", worst_quad(&m));
+        for hx in 0..m.hexes.len() {
+            let q = hex_scaled_jacobian(&hex_points(&m, hx as u32));
+            assert!(q > 0.0, "hex {hx}: {q}");
+        }
+        // Every skin quad still faces out of its hex (here: up).
+        for q in &m.quads {
+            let p = q.map(|v| m.pos[v as usize]);
+            let n = super::super::geom::cross(sub(p[2], p[0]), sub(p[3], p[1]));
+            assert!(n[2] > 0.0, "{n:?}");
+        }
+        // The outer nodes stayed near the surface (z = 0).
+        for v in 9..18 {
+            assert!(m.pos[v][2].abs() <= 0.4 * h + 1e-9, "{:?}", m.pos[v]);
+        }
     }
 }

@@ -69,6 +69,32 @@ pub fn hex_scaled_jacobian(p: &[V3; 8]) -> f64 {
     min.min(j)
 }
 
+/// Verdict's quad scaled Jacobian: the least corner area (the corner normal along the unit normal
+/// at the centre) over the product of the corner's two edge lengths; negative at a folded (or
+/// concave) corner. The same value as `crate::quality::element_quality` (tested), without its
+/// other metrics.
+pub fn quad_scaled_jacobian(p: &[V3; 4]) -> f64 {
+    let e = [
+        sub(p[1], p[0]),
+        sub(p[2], p[1]),
+        sub(p[3], p[2]),
+        sub(p[0], p[3]),
+    ];
+    let l = e.map(norm);
+    let centre = cross(sub(e[0], e[2]), sub(e[1], e[3]));
+    let cn = norm(centre);
+    if cn <= 0.0 || l.iter().any(|&x| x <= 0.0) {
+        return -1.0;
+    }
+    let mut min = f64::INFINITY;
+    for i in 0..4 {
+        let prev = (i + 3) % 4;
+        let corner = cross(e[prev], e[i]);
+        min = min.min(dot(centre, corner) / (cn * l[prev] * l[i]));
+    }
+    min
+}
+
 /// Untangling measure: the sum over the eight corners and the centre of min(0, normalised
 /// Jacobian - `target`) (0 for a hex whose corners all reach `target`, negative otherwise).
 pub fn hex_tangle(p: &[V3; 8], target: f64) -> f64 {
@@ -151,6 +177,13 @@ pub struct BodyReport {
     pub min_scaled_jacobian: f64,
     pub p05_scaled_jacobian: f64,
     pub median_scaled_jacobian: f64,
+    /// Skin quads with a corner folded (Verdict scaled Jacobian <= 0), and the least skin scaled
+    /// Jacobian.
+    pub skin_inverted: usize,
+    pub min_skin_scaled_jacobian: f64,
+    /// Skin quads whose normal points into their hex instead of out of it (or that share no hex
+    /// face).
+    pub skin_misoriented: usize,
     /// Solids below 0.2 and below 0.3.
     pub below_0_2: usize,
     pub below_0_3: usize,
@@ -192,6 +225,7 @@ pub fn report(model: &FeModel, d: &Domain, h: f64) -> BodyReport {
         min_edge_mm: f64::INFINITY,
         min_time_step_ms: f64::INFINITY,
         min_scaled_jacobian: f64::INFINITY,
+        min_skin_scaled_jacobian: f64::INFINITY,
         ..BodyReport::default()
     };
     let speed: std::collections::HashMap<u64, f64> = model
@@ -236,12 +270,22 @@ pub fn report(model: &FeModel, d: &Domain, h: f64) -> BodyReport {
             }
             ElementKind::Quad4 => {
                 let n = e.node_ids();
+                let mut p = [[0.0; 3]; 4];
+                for (q, id) in p.iter_mut().zip(n) {
+                    *q = pos(*id).unwrap_or([0.0; 3]);
+                }
+                let q = quad_scaled_jacobian(&p);
+                if q <= 0.0 {
+                    r.skin_inverted += 1;
+                }
+                r.min_skin_scaled_jacobian = r.min_skin_scaled_jacobian.min(q);
                 skin_tris.push([n[0], n[1], n[2]]);
                 skin_tris.push([n[0], n[2], n[3]]);
             }
             _ => {}
         }
     }
+    r.skin_misoriented = misoriented_skin(model, &pos);
     sj.sort_by(f64::total_cmp);
     r.below_0_2 = sj.iter().filter(|&&q| q < 0.2).count();
     r.below_0_3 = sj.iter().filter(|&&q| q < 0.3).count();
@@ -282,6 +326,75 @@ pub fn report(model: &FeModel, d: &Domain, h: f64) -> BodyReport {
     r
 }
 
+/// Skin quads whose normal does not point out of the hex they cap: the quad's centre normal
+/// (diagonals' cross product) against the direction from the hex's centroid to the quad's.
+/// A quad that caps no hex counts too.
+fn misoriented_skin(model: &FeModel, pos: &dyn Fn(u64) -> Option<V3>) -> usize {
+    use std::collections::{HashMap, HashSet};
+    let quads: Vec<[u64; 4]> = model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Quad4)
+        .map(|e| {
+            let n = e.node_ids();
+            [n[0], n[1], n[2], n[3]]
+        })
+        .collect();
+    let skin_nodes: HashSet<u64> = quads.iter().flatten().copied().collect();
+    let key = |f: [u64; 4]| {
+        let mut k = f;
+        k.sort_unstable();
+        k
+    };
+    const FACES: [[usize; 4]; 6] = [
+        [0, 3, 2, 1],
+        [4, 5, 6, 7],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 4, 7, 3],
+        [1, 2, 6, 5],
+    ];
+    let mut capped: HashMap<[u64; 4], u64> = HashMap::new();
+    for e in model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Hex8)
+    {
+        let n = e.node_ids();
+        for f in FACES {
+            let face = f.map(|i| n[i]);
+            if face.iter().all(|id| skin_nodes.contains(id)) {
+                capped.insert(key(face), e.id);
+            }
+        }
+    }
+    let elements: HashMap<u64, &crate::model::Element> =
+        model.elements.iter().map(|e| (e.id, e)).collect();
+    let centroid = |ids: &[u64]| -> Option<V3> {
+        let mut c = [0.0; 3];
+        for &id in ids {
+            let p = pos(id)?;
+            for a in 0..3 {
+                c[a] += p[a] / ids.len() as f64;
+            }
+        }
+        Some(c)
+    };
+    quads
+        .iter()
+        .filter(|q| {
+            let ok = (|| {
+                let hex = elements.get(capped.get(&key(**q))?)?;
+                let p = q.map(|id| pos(id).unwrap_or([0.0; 3]));
+                let n = cross(sub(p[2], p[0]), sub(p[3], p[1]));
+                let out = sub(centroid(&q[..])?, centroid(hex.node_ids())?);
+                Some(dot(n, out) > 0.0)
+            })();
+            ok != Some(true)
+        })
+        .count()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -306,6 +419,36 @@ mod tests {
         p.swap(4, 0);
         assert!(hex_scaled_jacobian(&p) < 0.0);
         assert!((hex_char_length(&cube()) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn quad_scaled_jacobian_is_verdicts() {
+        let square = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
+        let folded = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.2, 0.2, 0.1],
+            [0.0, 1.0, 0.0],
+        ];
+        let warped = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.3],
+            [1.2, 0.9, -0.2],
+            [0.1, 1.0, 0.4],
+        ];
+        assert!((quad_scaled_jacobian(&square) - 1.0).abs() < 1e-12);
+        assert!(quad_scaled_jacobian(&folded) < 0.0);
+        for p in [square, folded, warped] {
+            let v = crate::quality::element_quality(ElementKind::Quad4, &p)
+                .expect("quad")
+                .scaled_jacobian;
+            assert!((quad_scaled_jacobian(&p) - v).abs() < 1e-12, "{p:?}: {v}");
+        }
     }
 
     #[test]
