@@ -547,6 +547,68 @@ fn standard_skin_shells_are_not_folded_and_face_out() {
     assert_eq!(b.report.skin_inverted, 0);
 }
 
+/// At the coarse grid the forefoot is under three cells thick; the toes were lost back to 30 mm
+/// behind their tips (skin 120 mm from the mesh). Every skin vertex of the front of each foot now
+/// has an outer mesh node within two grid sizes.
+#[test]
+fn the_front_of_the_foot_is_kept_at_the_coarse_level() {
+    let b = coarse();
+    let (obj, rig) = common::anny_source();
+    let source = body::load_source(&obj, &rig).expect("source");
+    let pos = positions(b);
+    let outer: Vec<[f64; 3]> = b
+        .model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Quad4)
+        .flat_map(|e| e.node_ids().iter().map(|id| pos[id]))
+        .filter(|p| p[2] < 80.0)
+        .collect();
+    let h = Level::Coarse.grid_mm();
+    let front: Vec<&[f64; 3]> = source
+        .skin
+        .vertices
+        .iter()
+        .filter(|v| v[2] < 60.0 && v[0] > 100.0)
+        .collect();
+    assert!(front.len() > 100, "{} forefoot vertices", front.len());
+    for v in front {
+        let d = outer
+            .iter()
+            .map(|p| (0..3).map(|a| (p[a] - v[a]).powi(2)).sum::<f64>().sqrt())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            d <= 2.0 * h,
+            "forefoot skin vertex {v:?} is {d} mm from the mesh"
+        );
+    }
+}
+
+/// The fibula once stopped 130 mm above the ankle at the standard level, so the lateral
+/// malleolus sat on the shank (z 224 mm against the medial's 88 mm). It is the lower of the two
+/// and the more lateral.
+#[test]
+fn the_lateral_malleolus_is_at_the_ankle() {
+    let b = standard();
+    let lm = b.binding.evaluate(&b.model);
+    for x in ["_l", "_r"] {
+        let lat = lm[&format!("lateral_malleolus{x}")];
+        let med = lm[&format!("medial_malleolus{x}")];
+        assert!(
+            lat[2] < med[2] + 5.0,
+            "{x}: lateral {lat:?}, medial {med:?}"
+        );
+        assert!(
+            med[2] - lat[2] < 50.0,
+            "{x}: lateral {lat:?}, medial {med:?}"
+        );
+        assert!(
+            lat[1].abs() > med[1].abs(),
+            "{x}: lateral {lat:?}, medial {med:?}"
+        );
+    }
+}
+
 #[test]
 fn head_hands_and_feet_exist() {
     let b = coarse();

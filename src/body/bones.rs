@@ -615,11 +615,12 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                     })
                 })
         };
-        // Below 10 mm grids, forearm and hand bones only need flesh on their faces: the forearm
-        // and the mitten are too thin for a full cell of flesh all round. (At coarser grids this
+        // Below 10 mm grids, forearm and hand bones and the fibula only need flesh on their faces:
+        // the forearm and the mitten are too thin for a full cell of flesh all round, and so is
+        // the lateral side of the ankle (the fibula stopped 130 mm above its malleolus). (At coarser grids this
         // leaves no room for the radius beside the ulna; they take one cell each there.)
         let thin = d.h < 10.0
-            && ["ulna", "radius", "hand"]
+            && ["ulna", "radius", "hand", "fibula"]
                 .iter()
                 .any(|t| bone.segment.starts_with(t));
         let face6 = |c: usize| -> bool {

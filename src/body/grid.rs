@@ -112,6 +112,26 @@ impl Domain {
                 b: s.ankle,
                 r,
             });
+            // At grids of 10 mm and more the forefoot and the toes are under three cells thick
+            // and would be lost: capsules resting on the floor (Z = 0) from the midfoot to the
+            // big toe's tip and to the little toe's (the fifth MTP joint plus the big toe's
+            // length beyond its MTP joint), and between the two tips, keep the front of the foot
+            // (a foot mitten).
+            if h >= 10.0 {
+                let rf = 1.9 * h;
+                let floor = |p: V3| [p[0], p[1], rf];
+                let a = floor(add(s.ankle, [10.0, 0.0, 0.0]));
+                let toe = sub(s.toe_tip, s.mtp1);
+                let inward = |tip: V3| {
+                    let ahead = normalize(sub(tip, a));
+                    add(tip, scale(ahead, -rf))
+                };
+                let big = inward(floor(s.toe_tip));
+                let little = inward(floor(add(s.mtp5, toe)));
+                for (p, q) in [(a, big), (a, little), (big, little)] {
+                    mittens.push(Capsule { a: p, b: q, r: rf });
+                }
+            }
         }
         // Reserved for inner fills (ellipsoids united with the skin); none at present: filling
         // the skin's mouth pocket this way left creases that inverted pillow hexes.
@@ -273,7 +293,10 @@ impl Domain {
                 .iter()
                 .filter(|o| !std::ptr::eq(*o, c))
                 .all(|o| o.sd(q) <= 1e-9);
-            if others && !self.skin.inside(q) && best.is_none_or(|(bd, _)| d < bd) {
+            // A capsule far beyond the skin's closest point belongs to another limb (the foot
+            // mitten for a point at the elbow): not a candidate.
+            let near = d <= ds + 10.0 * self.h;
+            if near && others && !self.skin.inside(q) && best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, q));
             }
         }
