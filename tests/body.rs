@@ -822,7 +822,7 @@ mod on_the_reference_body {
     use super::*;
     use repose::anatomy::Binding;
     use repose::kinematics::{apply_rigid, read_back, Catalog, Posture, Skeleton};
-    use repose::smoothing::{Positioner, PrepareOptions};
+    use repose::smoothing::{untangle_model, Blend, Positioner, PrepareOptions};
 
     fn setup() -> (Catalog, Binding, Skeleton) {
         let b = standard();
@@ -905,6 +905,80 @@ mod on_the_reference_body {
             .iter()
             .zip(b.model.nodes.iter())
             .all(|(a, n)| (0..3).all(|k| (a[k] - n.pos[k]).abs() < 1e-9)));
+    }
+
+    /// Inverted hexes of the model at positions `x`.
+    fn inverted(model: &repose::model::FeModel, x: &[[f64; 3]]) -> usize {
+        let index: HashMap<u64, usize> = model
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.id, i))
+            .collect();
+        model
+            .elements
+            .iter()
+            .filter(|e| e.kind == ElementKind::Hex8)
+            .filter(|e| {
+                let p: Vec<[f64; 3]> = e.node_ids().iter().map(|id| x[index[id]]).collect();
+                repose::quality::element_quality(e.kind, &p)
+                    .expect("hex")
+                    .scaled_jacobian
+                    <= 0.0
+            })
+            .count()
+    }
+
+    /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
+    /// forward kinematics puts them, and at 90 deg of knee flexion the soft tissue inverts far
+    /// fewer hexes than in one step; untangling then removes more, moving only soft tissue.
+    #[test]
+    fn stepped_posing_and_untangling_at_a_large_knee_angle() {
+        let b = standard();
+        let (catalog, binding, _) = setup();
+        let options = PrepareOptions::default();
+        let p = Positioner::prepare(&catalog, &b.model, &binding, &options).expect("prepares");
+        let posture = Posture::new().with("knee_r.flexion", 90.0);
+        let one = p.pose(&posture).expect("poses");
+        assert_eq!(
+            p.pose_stepped(&posture, Blend::Kriging, 1, &options)
+                .expect("poses"),
+            one
+        );
+        assert_eq!(repose::smoothing::steps_for(&posture, 10.0), 9);
+        let mut stepped = p
+            .pose_stepped(&posture, Blend::Kriging, 9, &options)
+            .expect("poses");
+        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
+        let pose = p.skeleton.forward(&posture).expect("pose");
+        let rigid = apply_rigid(&b.model.positions(), &nodes, &p.skeleton, &pose);
+        for list in nodes.by_segment.values() {
+            for &i in list {
+                assert!(
+                    (0..3).all(|k| (stepped[i][k] - rigid[i][k]).abs() < 1e-9),
+                    "bone node {i} after 9 steps"
+                );
+            }
+        }
+        let (n_one, n_stepped) = (inverted(&b.model, &one), inverted(&b.model, &stepped));
+        assert!(
+            n_stepped * 2 < n_one,
+            "inverted: {n_one} in one step, {n_stepped} in nine"
+        );
+        let before = stepped.clone();
+        let r = untangle_model(&b.model, &p.bone, &p.prepared.region_of, &mut stepped, 0.2);
+        assert_eq!(r.inverted_before, n_stepped);
+        let n_untangled = inverted(&b.model, &stepped);
+        assert_eq!(r.inverted_after, n_untangled);
+        assert!(n_untangled * 2 < n_stepped, "{r:?}");
+        for (i, (a, z)) in before.iter().zip(&stepped).enumerate() {
+            if a != z {
+                assert!(
+                    p.bone[i].is_none() && p.prepared.region_of[i].is_some(),
+                    "node {i} moved"
+                );
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,124 @@
+//! Diagnosis of where a pose fails: pose an FE-glTF (with its binding) and list its inverted hexes
+//! grouped by what their nodes are (which bone part, or soft tissue), with one element id each.
+//!
+//! `cargo run --release --example inverted_at -- BODY.glb knee_r.flexion=60 [MOTION=DEG ...]
+//!  [--stepped DEG] [--untangle] [--rotation-aware] [--show ELEMENT]`
+
+use std::collections::{BTreeMap, HashMap};
+
+use repose::anatomy::Binding;
+use repose::kinematics::{Catalog, Posture};
+use repose::model::{ElementKind, PartKind};
+use repose::quality::element_quality;
+use repose::smoothing::{steps_for, untangle_model, Blend, Positioner, PrepareOptions};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let path = args
+        .next()
+        .ok_or("usage: inverted_at BODY.glb MOTION=DEG ...")?;
+    let (mut posture, mut stepped, mut untangle, mut blend, mut show) =
+        (Posture::new(), None, false, Blend::Kriging, None);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--stepped" => stepped = Some(args.next().ok_or("--stepped DEG")?.parse::<f64>()?),
+            "--untangle" => untangle = true,
+            "--rotation-aware" => blend = Blend::RotationAware,
+            "--show" => show = Some(args.next().ok_or("--show ELEMENT")?.parse::<u64>()?),
+            _ => {
+                let (m, v) = a.split_once('=').ok_or("expected MOTION=DEG")?;
+                posture = posture.with(m, v.parse()?);
+            }
+        }
+    }
+    let bytes = std::fs::read(&path)?;
+    let (model, attachments, _) = repose::io::fegltf::read_glb_full(&bytes)?;
+    let binding = Binding::from_value(attachments.get("binding").ok_or("no binding")?)?;
+    let catalog = Catalog::builtin()?;
+    let options = PrepareOptions::default();
+    let p = Positioner::prepare(&catalog, &model, &binding, &options)?;
+    let steps = stepped.map_or(1, |d| steps_for(&posture, d));
+    let mut pos = p.pose_stepped(&posture, blend, steps, &options)?;
+    if untangle {
+        let r = untangle_model(&model, &p.bone, &p.prepared.region_of, &mut pos, 0.2);
+        println!("untangled: {r:?}");
+    }
+    let index: HashMap<u64, usize> = model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.id, i))
+        .collect();
+    let kind: HashMap<u64, PartKind> = model.parts.iter().map(|p| (p.id, p.kind)).collect();
+    let title: HashMap<u64, &str> = model
+        .parts
+        .iter()
+        .map(|p| (p.id, p.title.as_str()))
+        .collect();
+    // The bone part of every bone node.
+    let mut bone_part: Vec<Option<u64>> = vec![None; model.nodes.len()];
+    for e in model
+        .elements
+        .iter()
+        .filter(|e| kind[&e.part] == PartKind::Bone)
+    {
+        for id in e.node_ids() {
+            bone_part[index[id]] = Some(e.part);
+        }
+    }
+    let corners = |e: &repose::model::Element| -> Vec<[f64; 3]> {
+        e.node_ids().iter().map(|id| pos[index[id]]).collect()
+    };
+    let mut min_sj = f64::INFINITY;
+    let mut groups: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+    for e in model
+        .elements
+        .iter()
+        .filter(|e| e.kind == ElementKind::Hex8)
+    {
+        let sj = element_quality(e.kind, &corners(e))?.scaled_jacobian;
+        min_sj = min_sj.min(sj);
+        if sj > 0.0 {
+            continue;
+        }
+        let mut sig: BTreeMap<&str, usize> = BTreeMap::new();
+        for id in e.node_ids() {
+            *sig.entry(bone_part[index[id]].map_or("soft", |p| title[&p]))
+                .or_default() += 1;
+        }
+        let sig: Vec<String> = sig.iter().map(|(k, n)| format!("{k}:{n}")).collect();
+        groups
+            .entry(format!("{} [{}]", title[&e.part], sig.join(", ")))
+            .or_default()
+            .push(e.id);
+    }
+    let total: usize = groups.values().map(Vec::len).sum();
+    println!("{total} inverted hexes in {steps} step(s); min scaled Jacobian {min_sj:.3}");
+    let mut rows: Vec<(&String, &Vec<u64>)> = groups.iter().collect();
+    rows.sort_by_key(|(_, ids)| std::cmp::Reverse(ids.len()));
+    for (k, ids) in rows {
+        println!("{:>5}  {k}  e.g. element {}", ids.len(), ids[0]);
+    }
+    if let Some(id) = show {
+        let e = model
+            .elements
+            .iter()
+            .find(|e| e.id == id)
+            .ok_or("no such element")?;
+        let q = element_quality(e.kind, &corners(e))?;
+        println!(
+            "element {id}, part {}: scaled Jacobian {:.3}",
+            title[&e.part], q.scaled_jacobian
+        );
+        for n in e.node_ids() {
+            let i = index[n];
+            println!(
+                "  node {n} ({}): {:?} -> {:?}",
+                bone_part[i].map_or("soft", |p| title[&p]),
+                model.nodes[i].pos,
+                pos[i]
+            );
+        }
+    }
+    Ok(())
+}
