@@ -27,6 +27,9 @@ const state = {
   animation: null,
   worker: null,
   prepareId: 0,
+  /** The fragment whose refined positions are shown, or null. */
+  refined: null,
+  refining: false,
   loadId: 0,
   timings: { load: null, prepare: null, pose: null, render: null, frame: null },
   frameStats: null,
@@ -136,6 +139,10 @@ function applyPending() {
 
 function poseNow() {
   state.timings.pose = state.handle.pose();
+  if (state.refined !== null) {
+    state.refined = null;
+    $('refine-state').textContent = 'The posture changed: exports carry the plain pose until you refine again.';
+  }
   state.poseDirty = false;
   state.renderDirty = true;
   syncPanel();
@@ -886,6 +893,76 @@ function prepareInWorker(source) {
   });
 }
 
+/** Refine the posture in the worker (see worker.js); resolves to {positions, summary, ms}. */
+function refineInWorker(source, prepared, posture, rotationAware, maxStep) {
+  const id = ++state.prepareId;
+  if (!state.worker) state.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
+  const worker = state.worker;
+  return new Promise((resolve, reject) => {
+    const onMessage = (e) => {
+      const m = e.data;
+      if (m.id !== id) return;
+      worker.removeEventListener('message', onMessage);
+      worker.removeEventListener('error', onError);
+      if (m.type === 'done') resolve({ positions: m.positions, summary: JSON.parse(m.summary), ms: m.ms });
+      else reject(new Error(m.message));
+    };
+    const onError = (e) => {
+      worker.removeEventListener('message', onMessage);
+      worker.removeEventListener('error', onError);
+      state.worker = null;
+      worker.terminate();
+      reject(new Error(e.message || 'the worker failed to start'));
+    };
+    worker.addEventListener('message', onMessage);
+    worker.addEventListener('error', onError);
+    worker.postMessage({
+      id, op: 'refine', kind: source.kind, files: source.files, main: source.main, binding: source.binding,
+      prepared, posture, rotationAware, maxStep,
+    });
+  });
+}
+
+/** Refine the current posture for export; the summary, or null when it was overtaken or failed. */
+async function refine(maxStep = 10) {
+  if (!state.handle || !state.info || state.refining) return null;
+  if (!state.prepared) {
+    showBanner('Refining needs the blend table: wait until the model is prepared.', 'warn');
+    return null;
+  }
+  flushPending();
+  const loadId = state.loadId;
+  const fragment = state.handle.fragment();
+  state.refining = true;
+  $('refine').disabled = true;
+  $('refine-state').textContent = 'Refining in the background…';
+  setStatus('Refining the posture for export (stepped posing, untangling)…');
+  try {
+    const r = await refineInWorker(state.source, state.handle.prepared_bytes() ?? null, state.handle.posture(), $('rotation-aware').checked, maxStep);
+    if (loadId !== state.loadId || state.handle.fragment() !== fragment) {
+      $('refine-state').textContent = 'The posture changed while refining: refine again.';
+      return null;
+    }
+    state.handle.adopt_positions(r.positions);
+    state.refined = fragment;
+    const s = r.summary;
+    const text = `Refined in ${s.steps} step${s.steps === 1 ? '' : 's'}, ${(r.ms / 1000).toFixed(1)} s: inverted hexes ${s.inverted_before} → ${s.inverted_after}, below 0.2 ${s.below_before} → ${s.below_after} (${s.moved} soft-tissue nodes moved). Exports carry it until the next change.`;
+    $('refine-state').textContent = text;
+    setStatus(text);
+    invalidate();
+    runQuality();
+    return s;
+  } catch (err) {
+    showBanner(`Refining failed: ${errText(err)}`);
+    $('refine-state').textContent = 'Refining failed; exports carry the plain pose.';
+    return null;
+  } finally {
+    state.refining = false;
+    $('refine').disabled = false;
+  }
+}
+$('refine').addEventListener('click', () => { refine(10); });
+
 // ---------- loading a model ----------
 
 const nextFrame = () => new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)));
@@ -910,6 +987,7 @@ async function openModel(source, { fragment = null, keepPosture = false } = {}) 
   state.info = info;
   state.source = source;
   state.prepared = !!info.prepared;
+  state.refined = null;
   state.teaching = '';
   state.quality = null;
   $('teach-body').className = 'muted';
@@ -1079,6 +1157,8 @@ window.repose = {
   posture: () => JSON.parse(state.handle.posture()),
   nodePositions: () => state.handle.node_positions(),
   exportNodesK: () => state.handle.export_nodes_k(),
+  /** Refine for export (as the button does); resolves to the summary or null. */
+  refine: (maxStep = 10) => refine(maxStep),
   exportGlb: () => state.handle.export_glb(),
   exportDeck: () => state.handle.export_deck(),
   exportPosture: () => state.handle.export_posture(),

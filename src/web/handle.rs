@@ -69,6 +69,46 @@ pub fn prepare_model(
     Ok(Uint8Array::from(bytes.as_slice()))
 }
 
+/// Refines a posture for export in the worker (stepped posing and untangling): see
+/// `docs/web-api.md`. Returns `{positions: Float64Array, summary: string}`.
+#[wasm_bindgen]
+#[allow(clippy::too_many_arguments)]
+pub fn refine_model(
+    kind: String,
+    files: js_sys::Map,
+    main: String,
+    binding: Option<String>,
+    prepared: Option<Vec<u8>>,
+    posture: String,
+    rotation_aware: bool,
+    max_step_deg: f64,
+) -> Result<js_sys::Object, JsError> {
+    let files = files_from_map(&files)?;
+    let (positions, summary) = session::refine_model(
+        &kind,
+        files,
+        &main,
+        binding.as_deref(),
+        prepared.as_deref(),
+        &posture,
+        rotation_aware,
+        max_step_deg,
+    )
+    .map_err(js_err)?;
+    let out = js_sys::Object::new();
+    let set = |k: &str, v: &JsValue| {
+        js_sys::Reflect::set(&out, &JsValue::from_str(k), v)
+            .map(|_| ())
+            .map_err(|_| js_err("cannot build the refine result"))
+    };
+    set(
+        "positions",
+        &Float64Array::from(positions.as_slice()).into(),
+    )?;
+    set("summary", &JsValue::from_str(&summary))?;
+    Ok(out)
+}
+
 /// The page's one handle on the model, its posture and its view.
 #[wasm_bindgen]
 pub struct WebHandle {
@@ -262,6 +302,26 @@ impl WebHandle {
 
     pub fn prepared(&self) -> bool {
         self.session.as_ref().is_some_and(|s| s.prepared())
+    }
+
+    /// The prepared blend table's bytes (for the worker's refinement), `undefined` before.
+    pub fn prepared_bytes(&self) -> Option<Uint8Array> {
+        self.session
+            .as_ref()
+            .and_then(Session::prepared_bytes)
+            .map(|b| Uint8Array::from(b.as_slice()))
+    }
+
+    /// Takes the worker's refined positions for the current posture and draws them; they stay
+    /// until the next pose.
+    pub fn adopt_positions(&mut self, positions: &[f64]) -> Result<(), JsError> {
+        self.session_mut()?
+            .adopt_positions(positions)
+            .map_err(js_err)?;
+        self.marker = None;
+        self.upload_positions();
+        self.refresh_overlay();
+        Ok(())
     }
 
     /// Sets one motion (deg); JSON `{warnings}`.

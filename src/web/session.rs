@@ -17,8 +17,8 @@ use crate::kinematics::{
 use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
 use crate::smoothing::{
-    affines, bone_segments, home_segments, rigid_table, Blend, BlendTable, Positioner,
-    PrepareOptions,
+    affines, bone_segments, home_segments, rigid_table, steps_for, untangle_model, Blend,
+    BlendTable, Positioner, PrepareOptions,
 };
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
@@ -164,6 +164,70 @@ fn read_model(
             "{main}: unknown model kind '{other}' (expected glb or deck)"
         )),
     }
+}
+
+/// The scaled Jacobian the refinement's untangling aims for (as `repose pose --untangle`).
+pub const REFINE_TARGET: f64 = 0.2;
+
+/// Refine a posture for export (what the page's worker runs on request): the posture reached in
+/// steps of at most `max_step_deg` with the tissue re-kriged at each, then untangled, exactly as
+/// `repose pose --stepped DEG --untangle [--rotation-aware]`. `prepared` is the blend table the page
+/// holds (prepared again here when absent or refused). Returns the positions (x, y, z per node)
+/// and a JSON summary `{steps, moved, below_before, below_after, inverted_before, inverted_after}`.
+#[allow(clippy::too_many_arguments)]
+pub fn refine_model(
+    kind: &str,
+    files: BTreeMap<String, Vec<u8>>,
+    main: &str,
+    binding: Option<&str>,
+    prepared: Option<&[u8]>,
+    posture_json: &str,
+    rotation_aware: bool,
+    max_step_deg: f64,
+) -> Result<(Vec<f64>, String), String> {
+    if !(max_step_deg.is_finite() && max_step_deg > 0.0) {
+        return Err(format!(
+            "refine: the step must be a positive number of degrees, not {max_step_deg}"
+        ));
+    }
+    let (model, _, b, _, _, _) = read_model(kind, &files, main, binding)?;
+    let binding = Binding::from_value(&b).map_err(|e| format!("binding: {e}"))?;
+    let catalog = Catalog::builtin().map_err(|e| e.to_string())?;
+    let (posture, _) =
+        Posture::from_json(posture_json.as_bytes(), &catalog).map_err(posture_error)?;
+    let options = PrepareOptions::default();
+    let cached = prepared
+        .and_then(|bytes| Positioner::from_cache(&catalog, &model, &binding, &options, bytes).ok());
+    let p = match cached {
+        Some(p) => p,
+        None => Positioner::prepare(&catalog, &model, &binding, &options)
+            .map_err(|e| format!("{main}: preparing the soft-tissue smoothing: {e}"))?,
+    };
+    let blend = if rotation_aware {
+        Blend::RotationAware
+    } else {
+        Blend::Kriging
+    };
+    let steps = steps_for(&posture, max_step_deg);
+    let mut x = p
+        .pose_stepped(&posture, blend, steps, &options)
+        .map_err(|e| e.to_string())?;
+    let r = untangle_model(
+        &model,
+        &p.bone,
+        &p.prepared.region_of,
+        &mut x,
+        REFINE_TARGET,
+    );
+    let summary = json!({
+        "steps": steps,
+        "moved": r.moved,
+        "below_before": r.below_before,
+        "below_after": r.below_after,
+        "inverted_before": r.inverted_before,
+        "inverted_after": r.inverted_after,
+    });
+    Ok((x.into_iter().flatten().collect(), summary.to_string()))
 }
 
 /// Prepare the blend table of a model (what the page's worker runs): the bytes
@@ -610,6 +674,27 @@ impl Session {
 
     pub fn positions(&self) -> &[[f64; 3]] {
         &self.positions
+    }
+
+    /// Take positions computed elsewhere for the current posture (the worker's refinement):
+    /// x, y, z per node, finite. They stay until the next pose.
+    pub fn adopt_positions(&mut self, flat: &[f64]) -> Result<(), String> {
+        let n = self.model.nodes.len();
+        if flat.len() != 3 * n {
+            return Err(format!(
+                "refined positions: {} values for {n} nodes (expected {})",
+                flat.len(),
+                3 * n
+            ));
+        }
+        if let Some(i) = flat.iter().position(|v| !v.is_finite()) {
+            return Err(format!("refined positions: node {} is not finite", i / 3));
+        }
+        for (p, c) in self.positions.iter_mut().zip(flat.chunks_exact(3)) {
+            *p = [c[0], c[1], c[2]];
+        }
+        self.report = None;
+        Ok(())
     }
 
     /// The positions as f32 triples (what the GPU takes).

@@ -437,6 +437,30 @@ test('the rotation-aware toggle poses as `repose pose --rotation-aware`', async 
   await context.close();
 });
 
+test('"Refine for export" equals `repose pose --stepped 10 --untangle`, and a later change drops it', async () => {
+  const pose = '#pose=knee_r.flexion:70';
+  const k = join(tmpdir(), `repose-browser-refine-${process.pid}.k`);
+  const out = cli(['pose', 'www/models/coarse.glb', '--posture', pose, '--stepped', '10', '--untangle', '-o', k]);
+  const kText = readFileSync(k, 'utf8');
+  const { page, context, problems } = await openPage(gpu, url('', pose));
+  await waitReady(page);
+  const plainK = await page.evaluate(() => window.repose.exportNodesK());
+  assert.notEqual(plainK, kText, 'refining changes the mesh at knee 70');
+  const summary = await page.evaluate(() => window.repose.refine(10));
+  assert.equal(summary.steps, 7);
+  assert.ok(summary.inverted_after <= summary.inverted_before, JSON.stringify(summary));
+  assert.match(String(out), new RegExp(`inverted ${summary.inverted_before} -> ${summary.inverted_after}`));
+  assert.match(await page.locator('#refine-state').textContent(), /Refined in 7 steps/);
+  const refinedK = await page.evaluate(() => window.repose.exportNodesK());
+  assert.ok(refinedK === kText, 'the refined *NODE export equals the CLI .k text');
+  await page.evaluate(() => window.repose.setPosture({ 'knee_r.flexion': 69 }));
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  assert.match(await page.locator('#refine-state').textContent(), /posture changed/);
+  assert.notEqual(await page.evaluate(() => window.repose.exportNodesK()), kText);
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
 test('a glb prepared by `repose prepare` opens ready to pose, without the worker', async () => {
   const pose = '#pose=knee_r.flexion:30';
   const prepared = join(tmpdir(), `repose-browser-prepared-${process.pid}.glb`);
