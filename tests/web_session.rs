@@ -337,3 +337,82 @@ fn before_preparing_tissue_moves_rigidly_with_its_bone() {
         assert!((d(&before[a], &before[b]) - d(&after[a], &after[b])).abs() < 1e-9);
     }
 }
+
+/// The worker's refinement is the library's stepped pose plus untangling, with the page's table or
+/// without it; the session takes the positions only with one finite triple per node.
+#[test]
+fn refine_is_stepped_posing_and_untangling_and_adopting_checks_its_input() {
+    use repose::smoothing::{untangle_model, Blend};
+    let posture = Posture::new().with("knee_r.flexion", 65.0);
+    let text = posture.to_json();
+    let (flat, summary) = repose::web::session::refine_model(
+        "glb",
+        files(),
+        "coarse.glb",
+        None,
+        Some(prepared()),
+        &text,
+        false,
+        10.0,
+    )
+    .expect("refines");
+    let summary = json(&summary);
+    assert_eq!(summary["steps"], 7);
+    let (model, att, _) = fegltf::read_glb_full(glb()).expect("glb");
+    let binding = Binding::from_value(&att["binding"]).expect("binding");
+    let catalog = Catalog::builtin().expect("joints");
+    let options = PrepareOptions::default();
+    let p = Positioner::prepare(&catalog, &model, &binding, &options).expect("prepares");
+    let mut x = p
+        .pose_stepped(&posture, Blend::Kriging, 7, &options)
+        .expect("poses");
+    let r = untangle_model(&model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+    assert_eq!(summary["inverted_after"], r.inverted_after);
+    let direct: Vec<f64> = x.iter().flatten().copied().collect();
+    assert_eq!(flat, direct);
+    // Without the page's table it prepares again, to the same answer.
+    let (again, _) = repose::web::session::refine_model(
+        "glb",
+        files(),
+        "coarse.glb",
+        None,
+        None,
+        &text,
+        false,
+        10.0,
+    )
+    .expect("refines");
+    assert_eq!(again, flat);
+    let bad = repose::web::session::refine_model(
+        "glb",
+        files(),
+        "coarse.glb",
+        None,
+        None,
+        &text,
+        false,
+        0.0,
+    );
+    assert!(bad.is_err_and(|e| e.contains("step")));
+    let mut s = session();
+    s.set_angle("knee_r.flexion", 65.0).expect("sets");
+    s.pose().expect("poses");
+    assert!(s
+        .adopt_positions(&flat[3..])
+        .is_err_and(|e| e.contains("values for")));
+    let mut nan = flat.clone();
+    nan[7] = f64::NAN;
+    assert!(s.adopt_positions(&nan).is_err_and(|e| e.contains("node 2")));
+    s.adopt_positions(&flat).expect("adopts");
+    assert_eq!(
+        s.positions()
+            .iter()
+            .flatten()
+            .copied()
+            .collect::<Vec<f64>>(),
+        flat
+    );
+    let k = s.export_nodes_k().expect("k");
+    let posed = keyword::write_node_include(&model, Some(&x)).expect("include");
+    assert_eq!(k.as_bytes(), posed.as_slice());
+}
