@@ -301,6 +301,20 @@ impl Positioner {
         steps: usize,
         options: &PrepareOptions,
     ) -> Result<Vec<[f64; 3]>, PositionerError> {
+        self.pose_stepped_each(posture, blend, steps, options, &mut |_, _| true)
+    }
+
+    /// As [`Positioner::pose_stepped`], calling `each(k, positions)` after step `k` (1..=steps);
+    /// it stops early when `each` returns false. The positions returned are those of the last
+    /// step made.
+    pub fn pose_stepped_each(
+        &self,
+        posture: &Posture,
+        blend: Blend,
+        steps: usize,
+        options: &PrepareOptions,
+        each: &mut dyn FnMut(usize, &[[f64; 3]]) -> bool,
+    ) -> Result<Vec<[f64; 3]>, PositionerError> {
         let steps = steps.max(1);
         let at = |k: usize| -> Result<Pose, PositionerError> {
             let t = k as f64 / steps as f64;
@@ -317,6 +331,9 @@ impl Positioner {
         let mut prev = at(1)?;
         let mut x = Vec::new();
         self.pose_transforms_into(&affines(&prev), blend, &mut x)?;
+        if !each(1, &x) {
+            return Ok(x);
+        }
         let segments = self.skeleton.segments.len();
         for k in 2..=steps {
             let next = at(k)?;
@@ -362,6 +379,9 @@ impl Positioner {
                 }
             };
             prev = next;
+            if !each(k, &x) {
+                break;
+            }
         }
         Ok(x)
     }

@@ -2,7 +2,7 @@
 //! per region. Plain data in (positions, the segment of every bone node, region spheres), so the
 //! smoothing knows nothing of file formats or joint files.
 
-use std::collections::HashSet;
+use std::collections::HashMap;
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
@@ -468,6 +468,42 @@ pub(crate) fn pu_blend(
 /// One region's setup and the blend terms of its nodes (aligned with `setup.nodes`).
 type RegionSolution = (RegionSetup, Vec<Vec<Term>>);
 
+/// Points kept so far, to refuse one within [`NearSet::TOL`] mm of a kept one.
+#[derive(Default)]
+struct NearSet {
+    cells: HashMap<[i64; 3], Vec<[f64; 3]>>,
+}
+
+impl NearSet {
+    /// Closer than this (mm) is the same point; kriging refuses points closer than 1e-9 of the
+    /// region's size (about 1e-7 mm).
+    const TOL: f64 = 1e-6;
+    const CELL: f64 = 1e-3;
+
+    fn cell(p: &[f64; 3]) -> [i64; 3] {
+        p.map(|c| (c / Self::CELL).floor() as i64)
+    }
+
+    /// Keep `p` unless a kept point is within `TOL`; whether it was kept.
+    fn insert(&mut self, p: [f64; 3]) -> bool {
+        let c = Self::cell(&p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let k = [c[0] + dx, c[1] + dy, c[2] + dz];
+                    if let Some(list) = self.cells.get(&k) {
+                        if list.iter().any(|q| d2(q, &p) <= Self::TOL * Self::TOL) {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        self.cells.entry(c).or_default().push(p);
+        true
+    }
+}
+
 /// What every region's solve reads.
 struct RegionContext<'a> {
     positions: &'a [[f64; 3]],
@@ -490,7 +526,7 @@ impl RegionContext<'_> {
             r.radius * (1.0 + options.bone_reach),
             r.radius * (1.0 + options.shell),
         );
-        let mut seen = HashSet::new();
+        let mut seen = NearSet::default();
         let candidates: Vec<usize> = (0..n)
             .filter(|&i| {
                 let d = d2(&positions[i], &r.centre).sqrt();
@@ -499,8 +535,9 @@ impl RegionContext<'_> {
                     None => self.region_of[i].is_none() && d >= r.radius && d < outer,
                 }
             })
-            // Coincident candidates (joint node pairs of two bones) would make the system singular.
-            .filter(|&i| seen.insert(positions[i].map(f64::to_bits)))
+            // Coincident candidates (joint node pairs of two bones; after a posing step, nodes that
+            // coincided and moved alike up to rounding) would make the system singular.
+            .filter(|&i| seen.insert(positions[i]))
             .collect();
         let mut setup = RegionSetup {
             name: r.name.clone(),
