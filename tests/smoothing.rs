@@ -352,6 +352,41 @@ mod limb {
         assert_eq!(posed[twin], posed[posed.len() - 1]);
     }
 
+    /// Two bone nodes of different segments that coincide up to rounding (as after a posing step)
+    /// are one control point, not a singular system; 1 mm apart, both are kept.
+    #[test]
+    fn control_points_coinciding_up_to_rounding_are_one() {
+        let mut l = limb();
+        let b = l
+            .positions
+            .iter()
+            .zip(&l.bone)
+            .position(|(x, s)| s.is_some() && x[2] == 20.0)
+            .expect("a bone node");
+        let count = |l: &Limb| {
+            prepare(
+                &l.positions,
+                &l.bone,
+                2,
+                &region(),
+                &PrepareOptions::default(),
+            )
+            .expect("prepares")
+            .regions[0]
+                .control_points
+                .len()
+        };
+        let base = count(&l);
+        let mut near = l.positions[b];
+        near[0] += 1e-9;
+        l.positions.push(near);
+        l.bone.push(Some(1));
+        assert_eq!(count(&l), base);
+        let last = l.positions.len() - 1;
+        l.positions[last][0] += 1.0;
+        assert_eq!(count(&l), base + 1);
+    }
+
     #[test]
     fn bad_inputs_are_refused() {
         let l = limb();
