@@ -131,10 +131,17 @@ fn main() {
             }
         }
         eprintln!(
-            "{}: worst solid at {:.0?}, farthest skin vertex at {:.0?}",
+            "{}: worst solid at {:.0?}, farthest skin vertex at {:.0?}; closed mouth and eyes {:.1} mm from the mesh ({})",
             level.name(),
             r.worst_at,
-            r.skin_worst_at
+            r.skin_worst_at,
+            r.closed_pockets_to_mesh_mm,
+            b.pockets
+                .closed
+                .iter()
+                .map(|(n, v, _)| format!("{n}: {v} vertices removed"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     if failed {

@@ -942,3 +942,36 @@ mod on_the_reference_body {
         assert!((angle("patella_r") - 0.66 * 45.0).abs() < 1e-9);
     }
 }
+
+/// The skin's mouth (about 100 mm deep behind the lips) and eye pockets are closed before meshing:
+/// each is found and capped, the two eyes mirror each other, only face skin is removed, and the
+/// mesh follows the closed surface there within a grid size.
+#[test]
+fn mouth_and_eyes_are_closed_and_followed_within_a_grid_size() {
+    let b = coarse();
+    let p = &b.pockets;
+    let names: Vec<&str> = p.closed.iter().map(|c| c.0.as_str()).collect();
+    assert_eq!(names, ["mouth", "eye_l", "eye_r"]);
+    for (name, removed, rim) in &p.closed {
+        assert!(
+            *removed > 50 && *rim >= 8,
+            "{name}: {removed} removed, rim {rim}"
+        );
+    }
+    assert_eq!(p.closed[1].1, p.closed[2].1, "the eyes differ");
+    assert_eq!(p.removed.len(), p.closed.iter().map(|c| c.1).sum::<usize>());
+    for v in &p.removed {
+        assert!(
+            v[0] > 50.0 && v[2] > 1400.0,
+            "removed vertex {v:?} is not in the face"
+        );
+        let m = [v[0], -v[1], v[2]];
+        assert!(p.removed.contains(&m), "{v:?} has no mirror");
+    }
+    let h = Level::Coarse.grid_mm();
+    let d = b.report.closed_pockets_to_mesh_mm;
+    assert!(
+        d > 0.0 && d <= h,
+        "closed mouth and eyes {d} mm from the mesh"
+    );
+}

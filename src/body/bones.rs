@@ -69,6 +69,10 @@ pub struct Joints {
     pub head_top: V3,
     pub chin: V3,
     pub eyes: V3,
+    /// The left eye's centre (the right one is its mirror image).
+    pub eye_l: V3,
+    /// A point in the mouth's cavity (the rig's tongue02 head).
+    pub mouth: V3,
 }
 
 impl Joints {
@@ -163,6 +167,8 @@ impl Joints {
                 let r = head("eye.R")?;
                 lerp(l, r, 0.5)
             },
+            eye_l: head("eye.L")?,
+            mouth: head("tongue02")?,
         })
     }
 

@@ -67,7 +67,10 @@ impl Ellipsoid {
 /// What the mesh fills: the inside of the skin united with the mittens (capsules around the hands
 /// and forearms that keep them at least a few cells thick), and the grid.
 pub struct Domain {
+    /// The skin with its mouth and eye pockets closed (`pockets`).
     pub skin: Surface,
+    /// The closed pockets and the skin vertices they removed.
+    pub pockets: super::pockets::PocketReport,
     pub mittens: Vec<Capsule>,
     /// The head's inner fill: the skin's mouth and eye pockets reach deep into the head.
     pub fills: Vec<Ellipsoid>,
@@ -88,11 +91,22 @@ const MAX_CELLS: usize = 60_000_000;
 
 impl Domain {
     pub fn new(source: &Source, joints: &Joints, h: f64) -> Domain {
-        let skin = Surface::new(
-            source.skin.vertices.clone(),
-            source.skin.triangles.clone(),
-            (2.0 * h).max(10.0),
-        );
+        let seeds = [
+            super::pockets::Seed {
+                name: "mouth",
+                at: joints.mouth,
+            },
+            super::pockets::Seed {
+                name: "eye_l",
+                at: joints.eye_l,
+            },
+            super::pockets::Seed {
+                name: "eye_r",
+                at: super::geom::mirror_y(joints.eye_l),
+            },
+        ];
+        let (closed, pockets) = super::pockets::close(&source.skin, &seeds);
+        let skin = Surface::new(closed.vertices, closed.triangles, (2.0 * h).max(10.0));
         let r = (2.4 * h).max(11.0);
         let mut mittens = Vec::new();
         for side in [super::bones::Side::L, super::bones::Side::R] {
@@ -137,7 +151,7 @@ impl Domain {
         // the skin's mouth pocket this way left creases that inverted pillow hexes.
         let fills = Vec::new();
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in &source.skin.vertices {
+        for p in &skin.vertices {
             for a in 0..3 {
                 lo[a] = lo[a].min(p[a]);
                 hi[a] = hi[a].max(p[a]);
@@ -161,6 +175,7 @@ impl Domain {
         let nz = ((hi[2] - oz) / h).ceil() as usize + 2;
         Domain {
             skin,
+            pockets,
             mittens,
             fills,
             h,

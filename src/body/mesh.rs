@@ -800,6 +800,7 @@ mod tests {
         }
         Domain {
             skin: Surface::new(v, t, 10.0),
+            pockets: Default::default(),
             mittens: Vec::new(),
             fills: Vec::new(),
             h,

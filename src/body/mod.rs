@@ -13,12 +13,14 @@ mod cavity;
 mod geom;
 mod grid;
 mod mesh;
+mod pockets;
 mod quality;
 mod source;
 mod surface;
 
 pub use binding::{Binding, LandmarkDef, Segment};
 pub use cavity::{articulating_pairs, CavityReport};
+pub use pockets::PocketReport;
 pub use quality::{hex_scaled_jacobian, hex_tangle, BodyReport};
 pub use source::{load as load_source, parse_obj, parse_rig, Skin, Source};
 
@@ -89,6 +91,8 @@ pub struct Body {
     pub report: BodyReport,
     /// The joint spaces split from their bones.
     pub cavities: CavityReport,
+    /// The skin's mouth and eye pockets, closed before meshing.
+    pub pockets: PocketReport,
 }
 
 /// Build the reference body from the skin OBJ and rig JSON bytes. Deterministic.
@@ -116,5 +120,6 @@ pub fn build_from(source: &Source, h: f64) -> Result<Body, BodyError> {
         binding,
         report,
         cavities,
+        pockets: domain.pockets.clone(),
     })
 }

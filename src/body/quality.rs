@@ -199,6 +199,9 @@ pub struct BodyReport {
     pub worst_at: [f64; 3],
     /// The skin vertex farthest from the mesh (outside the mittens).
     pub skin_worst_at: [f64; 3],
+    /// Largest distance to the mesh's outer surface from a vertex of the closed mouth and eyes
+    /// (the caps and the skin within 20 mm of a removed pocket vertex), mm.
+    pub closed_pockets_to_mesh_mm: f64,
 }
 
 /// Wave speed of a linear elastic material (mm/ms) from E (GPa), nu and rho (kg/mm^3).
@@ -320,6 +323,13 @@ pub fn report(model: &FeModel, d: &Domain, h: f64) -> BodyReport {
             if dd > r.skin_to_mesh_mm {
                 r.skin_to_mesh_mm = dd;
                 r.skin_worst_at = v;
+            }
+            if d.pockets
+                .removed
+                .iter()
+                .any(|&q| super::geom::dist(q, v) <= 20.0)
+            {
+                r.closed_pockets_to_mesh_mm = r.closed_pockets_to_mesh_mm.max(dd);
             }
         }
     }

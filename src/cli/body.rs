@@ -121,6 +121,13 @@ pub fn run(level: &str, anny: Option<&Path>, output: &Path, report: bool) -> Res
         c.parts.iter().map(|p| p.1).sum::<usize>(),
         c.split_nodes
     );
+    for (name, removed, rim) in &body.pockets.closed {
+        if *removed == 0 {
+            println!("pocket {name}: left open");
+        } else {
+            println!("pocket {name}: closed, {removed} skin vertices removed, rim of {rim}");
+        }
+    }
     if report {
         for (title, hexes) in &c.parts {
             println!("  {title}: {hexes} hexes");
