@@ -448,6 +448,13 @@ fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
     let pairs = body::articulating_pairs(&catalog);
     assert!(pairs.contains(&("femur_r".to_string(), "tibia_r".to_string())));
     assert!(pairs.contains(&("humerus_l".to_string(), "radius_l".to_string())));
+    // Segments held to a parent without a joint move with it.
+    assert!(pairs.contains(&("trunk".to_string(), "humerus_r".to_string())));
+    assert!(pairs.contains(&("femur_l".to_string(), "fibula_l".to_string())));
+    assert!(!pairs.contains(&("tibia_r".to_string(), "fibula_r".to_string())));
+    assert!(!pairs
+        .iter()
+        .any(|(a, b)| a.ends_with("_l") && b.ends_with("_r")));
     assert!(!pairs
         .iter()
         .any(|(a, b)| a.starts_with('c') && b.starts_with('c')));

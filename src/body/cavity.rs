@@ -11,13 +11,15 @@
 //! the bone is), and the untangling after a pose may move them. Production HBMs model the same
 //! cavity: cartilage on each bone, a sliding contact between them, the capsule around.
 //!
-//! Only joints of one level in `joints/` (a segment and its parent, or grandparent: humerus and
-//! radius) count as articulating; the neck's discs stay continuous.
+//! Articulating pairs come from the joints of one level in `joints/`: a segment and its parent or
+//! grandparent (humerus and radius), where segments held to a parent with no joint move as one with
+//! it (the scapula and clavicle with the trunk, so the humerus articulates with all three; the
+//! fibula with the tibia). The neck's discs stay continuous.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use super::binding::Binding;
-use crate::kinematics::Catalog;
+use crate::kinematics::{Catalog, RIGID_ATTACHMENTS};
 use crate::model::{ElementKind, FeModel, Part, PartKind, PartSet, VerbatimBlock};
 
 /// First part id of the joint-space parts (bones are 11.., flesh 1, skin 2).
@@ -34,30 +36,51 @@ pub struct CavityReport {
     pub split_nodes: usize,
 }
 
-/// Pairs of segments that move relative to each other across a synovial joint: each one-level
-/// joint's proximal and distal segments, a segment and its grandparent (humerus and radius,
-/// radius... hand and ulna) and siblings (tibia and patella). Leveled joints (the neck) keep their
-/// discs continuous.
+/// Pairs (proximal, distal) of segments that move relative to each other across a synovial joint:
+/// by the joints of one level in `joints/`, a segment and its parent or grandparent (humerus and
+/// radius, ulna and hand), segments held rigidly to a parent (`RIGID_ATTACHMENTS`) counting as
+/// that parent (the humerus against the scapula, the clavicle and the trunk; the femur against the
+/// tibia and the fibula). Leveled joints (the neck) keep their discs continuous.
 pub fn articulating_pairs(catalog: &Catalog) -> BTreeSet<(String, String)> {
-    let mut parent: BTreeMap<&str, &str> = BTreeMap::new();
+    // Segments held to a parent with no joint (the scapulae and clavicles to the trunk, the
+    // fibulae to the tibiae) move as one body with it.
+    let body = |s: &str| -> String {
+        let mut s = s.to_owned();
+        while let Some((_, p)) = RIGID_ATTACHMENTS.iter().find(|(c, _)| *c == s) {
+            s = (*p).to_owned();
+        }
+        s
+    };
+    let mut parent: BTreeMap<String, String> = BTreeMap::new();
+    let mut names: BTreeSet<String> = RIGID_ATTACHMENTS
+        .iter()
+        .flat_map(|(c, p)| [(*c).to_owned(), (*p).to_owned()])
+        .collect();
     for j in &catalog.joints {
         if j.levels.is_some() {
             continue;
         }
         if let (Some(p), Some(d)) = (&j.proximal, &j.distal) {
-            parent.insert(d.as_str(), p.as_str());
+            parent.insert(body(d), body(p));
+            names.insert(p.clone());
+            names.insert(d.clone());
         }
     }
-    let mut pairs = BTreeSet::new();
-    let mut add = |a: &str, b: &str| {
-        if a != b {
-            pairs.insert((a.to_owned(), b.to_owned()));
-        }
+    // Whether body `a` is the parent or grandparent of body `b`.
+    let above = |a: &str, b: &str| -> bool {
+        let p = parent.get(b);
+        p.is_some_and(|p| p == a) || p.and_then(|p| parent.get(p)).is_some_and(|g| g == a)
     };
-    for (&d, &p) in &parent {
-        add(p, d);
-        if let Some(&g) = parent.get(p) {
-            add(g, d);
+    let mut pairs = BTreeSet::new();
+    for x in &names {
+        for y in &names {
+            let (bx, by) = (body(x), body(y));
+            // Bones of opposite sides never meet across a joint.
+            let crossed = (x.ends_with("_l") && y.ends_with("_r"))
+                || (x.ends_with("_r") && y.ends_with("_l"));
+            if bx != by && !crossed && above(&bx, &by) {
+                pairs.insert((x.clone(), y.clone()));
+            }
         }
     }
     pairs
