@@ -541,6 +541,41 @@ fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
     }
 }
 
+/// `repose body -o body.k`: the deck reads back with the same nodes, elements, part kinds (guessed
+/// from titles, so a joint space naming its bones must still read as flesh), part sets and contacts.
+#[test]
+fn the_body_as_a_deck_reads_back_with_its_part_kinds_and_contacts() {
+    use repose::io::keyword::{read_deck, write_deck, ReadOptions};
+    let b = coarse();
+    let bytes = write_deck(&b.model, None).expect("writes");
+    let deck = read_deck(
+        "body.k",
+        bytes,
+        &mut |_: &str| None,
+        &ReadOptions::default(),
+    )
+    .expect("reads");
+    let m = &deck.model;
+    assert_eq!(m.nodes.len(), b.model.nodes.len());
+    assert_eq!(m.elements.len(), b.model.elements.len());
+    for (a, z) in b.model.parts.iter().zip(&m.parts) {
+        assert_eq!((a.id, &a.title), (z.id, &z.title));
+        assert_eq!(a.kind, z.kind, "part {} '{}'", a.id, a.title);
+    }
+    assert_eq!(m.part_sets.len(), b.model.part_sets.len());
+    for (a, z) in b.model.part_sets.iter().zip(&m.part_sets) {
+        assert_eq!((a.id, &a.parts), (z.id, &z.parts));
+    }
+    let contacts = |m: &repose::model::FeModel| {
+        m.verbatim
+            .iter()
+            .filter(|v| v.keyword.starts_with("*CONTACT"))
+            .count()
+    };
+    assert_eq!(contacts(m), contacts(&b.model));
+    assert!(contacts(m) > 0);
+}
+
 #[test]
 fn skin_is_closed_and_shares_nodes_with_the_flesh() {
     let b = coarse();

@@ -168,11 +168,14 @@ impl PartKind {
 
     /// A guess from a part title and its material keyword: rigid materials and bone words give bone,
     /// ligament and tendon words give ligament, skin gives skin, fat, muscle and soft-tissue words
-    /// give flesh; anything else is other.
+    /// give flesh; anything else is other. A joint space is flesh even when its title names the
+    /// bones it lies between (`joint space femur_r against tibia_r`).
     pub fn guess(title: &str, material_keyword: Option<&str>) -> PartKind {
         let t = title.to_ascii_lowercase();
         let has = |words: &[&str]| words.iter().any(|w| t.contains(w));
-        if has(&[
+        if has(&["joint space", "joint_space"]) {
+            PartKind::Flesh
+        } else if has(&[
             "ligament", "lig_", "_lig", "tendon", "acl", "pcl", "mcl", "lcl",
         ]) {
             PartKind::Ligament

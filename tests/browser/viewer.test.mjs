@@ -280,11 +280,19 @@ test('high-DPI: the canvas has device pixels and follows a window resize', async
   await context.close();
 });
 
+/** Node and element counts of the coarse body, as `repose info` reads them. */
+function coarseCounts() {
+  const text = cli(['info', 'www/models/coarse.glb']);
+  const count = (what) => Number((text.match(new RegExp(`^\\s*${what}\\s+(\\d+)`, 'm')) || [])[1]);
+  return { nodes: count('nodes'), elements: count('elements') };
+}
+
 test('?model=<url of a .glb> loads that model', async () => {
   const { page, context, problems } = await openPage(gpu, `${server.url}?model=${encodeURIComponent('models/coarse.glb')}#pose=elbow_r.flexion:45`);
   await waitReady(page);
   const info = await page.evaluate(() => window.repose.info());
-  assert.equal(info.nodes, 25036);
+  assert.equal(info.nodes, coarseCounts().nodes);
+  assert.ok(info.nodes > 20000);
   assert.equal((await page.evaluate(() => window.repose.posture())).angles['elbow_r.flexion'], 45);
   assert.match(await page.locator('#model-picker').inputValue(), /coarse\.glb/);
   assert.deepEqual(problems, []);
@@ -309,7 +317,7 @@ test('exports download: glb, *NODE, posture, quality CSV, PNG of the view', asyn
   const csv = await grab('#ex-csv');
   const lines = csv.bytes.toString('utf8').trim().split('\n');
   assert.match(lines[0], /scaled_jacobian/);
-  assert.equal(lines.length - 1, 28655, 'one row per element');
+  assert.equal(lines.length - 1, coarseCounts().elements, 'one row per element');
   const png = await grab('#ex-png');
   assert.match(png.name, /\.png$/);
   saveArtifact('export-view.png', png.bytes);
