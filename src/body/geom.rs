@@ -64,6 +64,27 @@ pub fn closest_on_triangle(p: V3, a: V3, b: V3, c: V3) -> V3 {
     add(a, add(scale(ab, v), scale(ac, w)))
 }
 
+/// The box `[lo, hi]` as 12 triangles with outward normals (test fixtures).
+#[cfg(test)]
+pub fn box_triangles(lo: V3, hi: V3) -> (Vec<V3>, Vec<[u32; 3]>) {
+    let v: Vec<V3> = (0..8)
+        .map(|i| [0, 1, 2].map(|a| if (i >> a) & 1 == 0 { lo[a] } else { hi[a] }))
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    (v, t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -302,24 +302,17 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
     }
     // Local optimisation of the nodes of poor hexes: pattern search.
     for round in 0..28 {
-        let mut bad: Vec<(f64, usize)> = Vec::new();
-        let mut mark = vec![false; n];
-        for (hi, hex) in m.hexes.iter().enumerate() {
-            let q = hex_scaled_jacobian(&hex_points(m, hi as u32));
-            if q < 0.45 {
-                for &v in hex {
-                    let v = v as usize;
-                    if !mark[v] && !m.frozen[v] {
-                        mark[v] = true;
-                        bad.push((q, v));
-                    }
-                }
-            }
-        }
+        let qualities: Vec<f64> = (0..m.hexes.len())
+            .map(|hi| hex_scaled_jacobian(&hex_points(m, hi as u32)))
+            .collect();
+        let bad = worst_first(
+            m,
+            qualities.into_iter().zip(m.hexes.iter().map(|h| &h[..])),
+            0.45,
+        );
         if bad.is_empty() {
             break;
         }
-        bad.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(_, v) in &bad {
             // Later rounds let outer nodes leave the surface further (up to 0.75 h) to untangle
             // creases.
@@ -349,6 +342,30 @@ pub fn improve(m: &mut HexMesh, d: &Domain) {
     lift_skin(m, &adj, d, min_edge);
 }
 
+/// The movable nodes of the elements whose quality is below `below`, each once with the quality of
+/// the first such element listing it, worst first (then by node).
+fn worst_first<'a>(
+    m: &HexMesh,
+    elements: impl Iterator<Item = (f64, &'a [u32])>,
+    below: f64,
+) -> Vec<(f64, usize)> {
+    let mut out = Vec::new();
+    let mut mark = vec![false; m.pos.len()];
+    for (q, nodes) in elements {
+        if q < below {
+            for &v in nodes {
+                let v = v as usize;
+                if !mark[v] && !m.frozen[v] {
+                    mark[v] = true;
+                    out.push((q, v));
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    out
+}
+
 /// The skin pass: every outer node of a skin quad below [`SKIN_GOAL`] (a shell folded or pinched
 /// where the pillow layer turns a crease, such as the mitten's edge at the thumb) is moved by
 /// pattern search to raise the worst of its quads and hexes (each capped at the goal), keeping
@@ -358,24 +375,17 @@ fn lift_skin(m: &mut HexMesh, adj: &Adjacency, d: &Domain, min_edge: f64) {
     let h = d.h;
     let slack = 0.4 * h;
     for _sweep in 0..4 {
-        let mut nodes: Vec<(f64, usize)> = Vec::new();
-        let mut mark = vec![false; m.pos.len()];
-        for (qi, quad) in m.quads.iter().enumerate() {
-            let q = quad_scaled_jacobian(&quad_points(m, qi as u32));
-            if q < SKIN_GOAL {
-                for &v in quad {
-                    let v = v as usize;
-                    if !mark[v] && !m.frozen[v] {
-                        mark[v] = true;
-                        nodes.push((q, v));
-                    }
-                }
-            }
-        }
+        let qualities: Vec<f64> = (0..m.quads.len())
+            .map(|qi| quad_scaled_jacobian(&quad_points(m, qi as u32)))
+            .collect();
+        let nodes = worst_first(
+            m,
+            qualities.into_iter().zip(m.quads.iter().map(|q| &q[..])),
+            SKIN_GOAL,
+        );
         if nodes.is_empty() {
             return;
         }
-        nodes.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(_, v) in &nodes {
             // Each hex at the node keeps its quality, or the goal if that is lower.
             let floors: Vec<f64> = adj.node_hexes[v]
@@ -776,28 +786,7 @@ mod tests {
 
     /// A box [-40, 40] x [-40, 40] x [-40, 0]: the pillow layer below caps its top face.
     fn slab_domain(h: f64) -> Domain {
-        let v: Vec<V3> = (0..8)
-            .map(|i| {
-                [
-                    if i & 1 == 0 { -40.0 } else { 40.0 },
-                    if (i >> 1) & 1 == 0 { -40.0 } else { 40.0 },
-                    if (i >> 2) & 1 == 0 { -40.0 } else { 0.0 },
-                ]
-            })
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let mut t = Vec::new();
-        for q in quads {
-            t.push([q[0], q[1], q[2]]);
-            t.push([q[0], q[2], q[3]]);
-        }
+        let (v, t) = crate::body::geom::box_triangles([-40.0, -40.0, -40.0], [40.0, 40.0, 0.0]);
         Domain {
             skin: Surface::new(v, t, 10.0),
             pockets: Default::default(),

@@ -482,28 +482,7 @@ mod tests {
     /// A closed box has no pocket: the skin comes back unchanged and the seed is reported open.
     #[test]
     fn a_box_has_no_pocket() {
-        let v: Vec<V3> = (0..8)
-            .map(|i| {
-                [
-                    40.0 * (i & 1) as f64,
-                    40.0 * ((i >> 1) & 1) as f64 - 20.0,
-                    40.0 * ((i >> 2) & 1) as f64,
-                ]
-            })
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let mut t = Vec::new();
-        for q in quads {
-            t.push([q[0], q[1], q[2]]);
-            t.push([q[0], q[2], q[3]]);
-        }
+        let (v, t) = crate::body::geom::box_triangles([0.0, -20.0, 0.0], [40.0, 20.0, 40.0]);
         let skin = Skin {
             vertices: v,
             triangles: t,

@@ -356,14 +356,6 @@ fn misoriented_skin(model: &FeModel, pos: &dyn Fn(u64) -> Option<V3>) -> usize {
         k.sort_unstable();
         k
     };
-    const FACES: [[usize; 4]; 6] = [
-        [0, 3, 2, 1],
-        [4, 5, 6, 7],
-        [0, 1, 5, 4],
-        [2, 3, 7, 6],
-        [0, 4, 7, 3],
-        [1, 2, 6, 5],
-    ];
     let mut capped: HashMap<[u64; 4], u64> = HashMap::new();
     for e in model
         .elements
@@ -371,8 +363,8 @@ fn misoriented_skin(model: &FeModel, pos: &dyn Fn(u64) -> Option<V3>) -> usize {
         .filter(|e| e.kind == ElementKind::Hex8)
     {
         let n = e.node_ids();
-        for f in FACES {
-            let face = f.map(|i| n[i]);
+        for f in ElementKind::Hex8.faces() {
+            let face = [n[f[0]], n[f[1]], n[f[2]], n[f[3]]];
             if face.iter().all(|id| skin_nodes.contains(id)) {
                 capped.insert(key(face), e.id);
             }

@@ -206,28 +206,7 @@ mod tests {
 
     /// A closed box [0,10]^3 made of 12 triangles, outward normals.
     fn cube() -> Surface {
-        let v: Vec<V3> = (0..8)
-            .map(|i| {
-                [
-                    10.0 * (i & 1) as f64,
-                    10.0 * ((i >> 1) & 1) as f64,
-                    10.0 * ((i >> 2) & 1) as f64,
-                ]
-            })
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let mut t = Vec::new();
-        for q in quads {
-            t.push([q[0], q[1], q[2]]);
-            t.push([q[0], q[2], q[3]]);
-        }
+        let (v, t) = crate::body::geom::box_triangles([0.0; 3], [10.0; 3]);
         Surface::new(v, t, 3.0)
     }
 

@@ -10,7 +10,7 @@
 
 use std::collections::HashMap;
 
-use crate::body::{hex_scaled_jacobian, hex_tangle};
+use crate::body::{hex_scaled_jacobian, hex_tangle, HEX_EDGES as EDGES};
 use crate::model::{ElementKind, FeModel};
 
 /// What [`untangle`] did.
@@ -79,7 +79,8 @@ pub fn untangle_model(
     untangle(x, &hexes, &movable, target, 200)
 }
 
-/// Hex faces by local nodes (LS-DYNA order).
+/// Hex faces by local nodes, in the order the groups are tried (the model's faces of
+/// [`ElementKind::faces`], the last three in another order; the order changes which move wins).
 const FACES: [[usize; 4]; 6] = [
     [0, 3, 2, 1],
     [4, 5, 6, 7],
@@ -87,22 +88,6 @@ const FACES: [[usize; 4]; 6] = [
     [2, 3, 7, 6],
     [0, 4, 7, 3],
     [1, 2, 6, 5],
-];
-
-/// Hex edges by local node pairs (LS-DYNA order).
-const EDGES: [[usize; 2]; 12] = [
-    [0, 1],
-    [1, 2],
-    [2, 3],
-    [3, 0],
-    [4, 5],
-    [5, 6],
-    [6, 7],
-    [7, 4],
-    [0, 4],
-    [1, 5],
-    [2, 6],
-    [3, 7],
 ];
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
