@@ -931,22 +931,35 @@ mod on_the_reference_body {
             .with("knee_r.flexion", 30.0)
             .with("elbow_l.flexion", 40.0);
         let posed = p.pose(&posture).expect("poses");
-        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
-        let pose = p.skeleton.forward(&posture).expect("pose");
-        let rigid = apply_rigid(&b.model.positions(), &nodes, &p.skeleton, &pose);
-        for list in nodes.by_segment.values() {
-            for &i in list {
-                assert!(
-                    (0..3).all(|k| (posed[i][k] - rigid[i][k]).abs() < 1e-9),
-                    "bone node {i}"
-                );
-            }
-        }
+        assert_bones_rigid(&binding, &p, &posture, &posed, "");
         let unchanged = p.pose(&Posture::new()).expect("poses");
         assert!(unchanged
             .iter()
             .zip(b.model.nodes.iter())
             .all(|(a, n)| (0..3).all(|k| (a[k] - n.pos[k]).abs() < 1e-9)));
+    }
+
+    /// Every bone node of the standard body at `posed` is where forward kinematics of `posture`
+    /// puts it (1e-9 mm).
+    fn assert_bones_rigid(
+        binding: &Binding,
+        p: &Positioner,
+        posture: &Posture,
+        posed: &[[f64; 3]],
+        what: &str,
+    ) {
+        let b = standard();
+        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
+        let pose = p.skeleton.forward(posture).expect("pose");
+        let rigid = apply_rigid(&b.model.positions(), &nodes, &p.skeleton, &pose);
+        for list in nodes.by_segment.values() {
+            for &i in list {
+                assert!(
+                    (0..3).all(|k| (posed[i][k] - rigid[i][k]).abs() < 1e-9),
+                    "bone node {i}{what}"
+                );
+            }
+        }
     }
 
     /// Inverted hexes of the model at positions `x`.
@@ -991,17 +1004,7 @@ mod on_the_reference_body {
         let mut stepped = p
             .pose_stepped(&posture, Blend::Kriging, 9, &options)
             .expect("poses");
-        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
-        let pose = p.skeleton.forward(&posture).expect("pose");
-        let rigid = apply_rigid(&b.model.positions(), &nodes, &p.skeleton, &pose);
-        for list in nodes.by_segment.values() {
-            for &i in list {
-                assert!(
-                    (0..3).all(|k| (stepped[i][k] - rigid[i][k]).abs() < 1e-9),
-                    "bone node {i} after 9 steps"
-                );
-            }
-        }
+        assert_bones_rigid(&binding, &p, &posture, &stepped, " after 9 steps");
         let (n_one, n_stepped) = (inverted(&b.model, &one), inverted(&b.model, &stepped));
         assert!(
             n_stepped * 2 < n_one,

@@ -862,7 +862,11 @@ $('ex-png').addEventListener('click', exportGuard(() => {
 
 // ---------- the prepare worker ----------
 
-function prepareInWorker(source) {
+/**
+ * One request to the worker (see worker.js): `message` gets an id, progress messages go to
+ * `onProgress`, and the promise resolves to the "done" message or rejects with the error.
+ */
+function callWorker(message, onProgress = null) {
   const id = ++state.prepareId;
   if (!state.worker) state.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
   const worker = state.worker;
@@ -871,40 +875,12 @@ function prepareInWorker(source) {
       const m = e.data;
       if (m.id !== id) return;
       if (m.type === 'progress') {
-        setProgress(m.done, m.total);
-        setStatus(`Preparing the blend table: region ${m.done} of ${m.total}`);
+        if (onProgress) onProgress(m.done, m.total);
         return;
       }
       worker.removeEventListener('message', onMessage);
       worker.removeEventListener('error', onError);
-      if (m.type === 'done') resolve({ bytes: m.bytes, ms: m.ms });
-      else reject(new Error(m.message));
-    };
-    const onError = (e) => {
-      worker.removeEventListener('message', onMessage);
-      worker.removeEventListener('error', onError);
-      state.worker = null;
-      worker.terminate();
-      reject(new Error(e.message || 'the prepare worker failed to start'));
-    };
-    worker.addEventListener('message', onMessage);
-    worker.addEventListener('error', onError);
-    worker.postMessage({ id, kind: source.kind, files: source.files, main: source.main, binding: source.binding });
-  });
-}
-
-/** Refine the posture in the worker (see worker.js); resolves to {positions, summary, ms}. */
-function refineInWorker(source, prepared, posture, rotationAware, maxStep) {
-  const id = ++state.prepareId;
-  if (!state.worker) state.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
-  const worker = state.worker;
-  return new Promise((resolve, reject) => {
-    const onMessage = (e) => {
-      const m = e.data;
-      if (m.id !== id) return;
-      worker.removeEventListener('message', onMessage);
-      worker.removeEventListener('error', onError);
-      if (m.type === 'done') resolve({ positions: m.positions, summary: JSON.parse(m.summary), ms: m.ms });
+      if (m.type === 'done') resolve(m);
       else reject(new Error(m.message));
     };
     const onError = (e) => {
@@ -916,11 +892,25 @@ function refineInWorker(source, prepared, posture, rotationAware, maxStep) {
     };
     worker.addEventListener('message', onMessage);
     worker.addEventListener('error', onError);
-    worker.postMessage({
-      id, op: 'refine', kind: source.kind, files: source.files, main: source.main, binding: source.binding,
-      prepared, posture, rotationAware, maxStep,
-    });
+    worker.postMessage({ id, ...message });
   });
+}
+
+const sourceMessage = (source) => ({ kind: source.kind, files: source.files, main: source.main, binding: source.binding });
+
+/** Prepare the blend table in the worker; resolves to {bytes, ms}. */
+async function prepareInWorker(source) {
+  const m = await callWorker(sourceMessage(source), (done, total) => {
+    setProgress(done, total);
+    setStatus(`Preparing the blend table: region ${done} of ${total}`);
+  });
+  return { bytes: m.bytes, ms: m.ms };
+}
+
+/** Refine the posture in the worker; resolves to {positions, summary, ms}. */
+async function refineInWorker(source, prepared, posture, rotationAware, maxStep) {
+  const m = await callWorker({ ...sourceMessage(source), op: 'refine', prepared, posture, rotationAware, maxStep });
+  return { positions: m.positions, summary: JSON.parse(m.summary), ms: m.ms };
 }
 
 /** Refine the current posture for export; the summary, or null when it was overtaken or failed. */

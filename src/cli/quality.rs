@@ -136,7 +136,7 @@ fn element_records(report: &QualityReport) -> serde_json::Value {
 }
 
 /// Node positions for a posture.
-type PoseFn = Box<dyn Fn(&Posture) -> Result<Vec<[f64; 3]>>>;
+type PoseFn<'a> = Box<dyn Fn(&Posture) -> Result<Vec<[f64; 3]>> + 'a>;
 
 /// The positioning paper's Table I for one motion: quality of the posed model at each angle.
 pub fn run_sweep(args: &SweepArgs) -> Result<()> {
@@ -192,13 +192,12 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             Blend::Kriging
         };
         let untangle = args.steps.untangle;
-        let m = model.clone();
         Box::new(move |p| {
             let steps = max_step.map_or(1, |d| steps_for(p, d));
             let mut x = positioner.pose_stepped(p, blend, steps, &options)?;
             if untangle {
                 untangle_model(
-                    &m,
+                    model,
                     &positioner.bone,
                     &positioner.prepared.region_of,
                     &mut x,
