@@ -118,8 +118,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if end <= 0.0 {
                 continue;
             }
+            // Equal steps of at most `step` to the range end, as `--stepped STEP` walks it.
             let n = (end / step).ceil() as usize;
-            let angle = |k: usize| sign * (k as f64 * step).min(end);
+            let angle = |k: usize| sign * end * k as f64 / n as f64;
             // Plain: the blend table at each angle.
             let mut plain = 0.0;
             for k in 1..=n {
@@ -155,12 +156,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "| {} | {name} | {} | {} | {} | {} | {} |",
                 m.id,
                 sign * end,
-                plain,
-                refined,
-                fail.map_or("-".to_string(), |a| a.to_string()),
+                deg(plain),
+                deg(refined),
+                fail.map_or("-".to_string(), deg),
                 bad.unwrap_or_else(|| "none to the end of the range".into())
             );
         }
     }
     Ok(())
+}
+
+/// An angle as the table prints it: whole degrees as integers, others to 0.1 deg.
+fn deg(a: f64) -> String {
+    if (a - a.round()).abs() < 1e-9 {
+        format!("{}", a.round())
+    } else {
+        format!("{a:.1}")
+    }
 }

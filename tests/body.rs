@@ -502,18 +502,24 @@ fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
             "no knee joint space on side {side}"
         );
     }
-    // Copies: coincident with a bone node, used only by joint-space hexes.
+    // Copies: each where an original node is, used only by joint-space hexes.
     let pos = positions(b);
-    let bone_places: HashSet<[u64; 3]> = bone_of.keys().map(|n| pos[n].map(f64::to_bits)).collect();
     let max_original = b.model.nodes.len() as u64 - b.cavities.split_nodes as u64;
+    let places: HashSet<[u64; 3]> = b
+        .model
+        .nodes
+        .iter()
+        .filter(|n| n.id <= max_original)
+        .map(|n| n.pos.map(f64::to_bits))
+        .collect();
     let mut copies = 0;
     for e in &b.model.elements {
         for n in e.node_ids() {
             if *n > max_original {
                 copies += 1;
                 assert!(
-                    bone_places.contains(&pos[n].map(f64::to_bits)),
-                    "copy {n} lies on no bone"
+                    places.contains(&pos[n].map(f64::to_bits)),
+                    "copy {n} lies on no original node"
                 );
                 assert!(b
                     .model
@@ -538,6 +544,91 @@ fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
             .find(|s| s.id == 1000 + p.id)
             .expect("part set");
         assert!(!set.parts.is_empty() && set.parts.iter().all(|q| kind[q] == PartKind::Bone));
+    }
+}
+
+/// Each joint space rides on one bone of its pair, the one away from the joint's centre (the
+/// acetabulum, the tibial plateau: it slides on the femoral head and condyles), as a part of that
+/// bone's segment, and shares no node with bone or tissue of another segment.
+#[test]
+fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
+    let b = coarse();
+    let kind: HashMap<u64, PartKind> = b.model.parts.iter().map(|p| (p.id, p.kind)).collect();
+    let (_, of_part) = segments(b);
+    let spaces: Vec<&repose::model::Part> = b
+        .model
+        .parts
+        .iter()
+        .filter(|p| p.title.starts_with("joint space "))
+        .collect();
+    assert!(!spaces.is_empty());
+    for side in ["_l", "_r"] {
+        for title in [
+            format!("joint space tibia{side} against femur{side}"),
+            format!("joint space pelvis against femur{side}"),
+        ] {
+            assert!(spaces.iter().any(|p| p.title == title), "no part {title}");
+        }
+    }
+    for p in &spaces {
+        let rest = p.title.trim_start_matches("joint space ");
+        let (own, other) = rest.split_once(" against ").expect("title");
+        assert_eq!(
+            of_part.get(&p.id).map(String::as_str),
+            Some(own),
+            "{}",
+            p.title
+        );
+        assert_ne!(own, other);
+    }
+    // The segment whose tissue each node belongs to: bones by their segment, joint spaces by the
+    // segment they ride on; flesh hexes lend a node the segments of the bones they touch.
+    let mut bone_of: HashMap<u64, &str> = HashMap::new();
+    for e in b
+        .model
+        .elements
+        .iter()
+        .filter(|e| kind[&e.part] == PartKind::Bone)
+    {
+        for n in e.node_ids() {
+            bone_of.insert(*n, of_part[&e.part].as_str());
+        }
+    }
+    let mut space_nodes: HashMap<u64, &str> = HashMap::new();
+    for e in &b.model.elements {
+        if let Some(p) = spaces.iter().find(|p| p.id == e.part) {
+            let own = of_part[&p.id].as_str();
+            for n in e.node_ids() {
+                let prev = space_nodes.entry(*n).or_insert(own);
+                assert_eq!(
+                    *prev, own,
+                    "node {n} is in joint spaces on {prev} and {own}"
+                );
+                if let Some(s) = bone_of.get(n) {
+                    assert_eq!(*s, own, "joint space on {own} uses node {n} of {s}");
+                }
+            }
+        }
+    }
+    for e in b.model.elements.iter().filter(|e| {
+        e.kind == ElementKind::Hex8
+            && kind[&e.part] == PartKind::Flesh
+            && !spaces.iter().any(|p| p.id == e.part)
+    }) {
+        let touched: HashSet<&str> = e
+            .node_ids()
+            .iter()
+            .filter_map(|n| bone_of.get(n).copied())
+            .collect();
+        for n in e.node_ids().iter().filter(|n| !bone_of.contains_key(n)) {
+            if let Some(own) = space_nodes.get(n) {
+                assert!(
+                    touched.iter().all(|s| s == own),
+                    "element {} on {touched:?} shares node {n} with a joint space on {own}",
+                    e.id
+                );
+            }
+        }
     }
 }
 

@@ -19,7 +19,7 @@
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use super::binding::Binding;
-use crate::kinematics::{Catalog, RIGID_ATTACHMENTS};
+use crate::kinematics::{Catalog, PointSpec, RIGID_ATTACHMENTS};
 use crate::model::{ElementKind, FeModel, Part, PartKind, PartSet, VerbatimBlock};
 
 /// First part id of the joint-space parts (bones are 11.., flesh 1, skin 2).
@@ -32,6 +32,8 @@ pub const CONTACT_SET_BASE: u64 = 1000;
 pub struct CavityReport {
     /// Per joint-space part: (title, hexes).
     pub parts: Vec<(String, usize)>,
+    /// Per joint-space part: (part id, the segment it rides on).
+    pub rides_on: Vec<(u64, String)>,
     /// Nodes duplicated along the cavities.
     pub split_nodes: usize,
 }
@@ -86,11 +88,73 @@ pub fn articulating_pairs(catalog: &Catalog) -> BTreeSet<(String, String)> {
     pairs
 }
 
+/// The centre of the joint across which each articulating pair moves (by `pairs`' names): the
+/// region centre of the joint from the upper body of the pair to the lower one or to its parent
+/// (the elbow for the humerus against the radius). Pairs without one are left out.
+pub fn pair_centres(
+    catalog: &Catalog,
+    landmarks: &BTreeMap<String, [f64; 3]>,
+    pairs: &BTreeSet<(String, String)>,
+) -> BTreeMap<(String, String), [f64; 3]> {
+    let body = |s: &str| -> String {
+        let mut s = s.to_owned();
+        while let Some((_, p)) = RIGID_ATTACHMENTS.iter().find(|(c, _)| *c == s) {
+            s = (*p).to_owned();
+        }
+        s
+    };
+    let at = |spec: &PointSpec| -> Option<[f64; 3]> {
+        let names: Vec<&String> = match spec {
+            PointSpec::Landmark(n) => vec![n],
+            PointSpec::Mid { mid } => mid.iter().collect(),
+        };
+        let mut c = [0.0; 3];
+        for n in &names {
+            let q = landmarks.get(*n)?;
+            for a in 0..3 {
+                c[a] += q[a] / names.len() as f64;
+            }
+        }
+        (!names.is_empty()).then_some(c)
+    };
+    // (upper body, lower body) -> centre, and each body's parent body.
+    let mut joint_at: BTreeMap<(String, String), [f64; 3]> = BTreeMap::new();
+    let mut parent: BTreeMap<String, String> = BTreeMap::new();
+    for j in catalog.joints.iter().filter(|j| j.levels.is_none()) {
+        if let (Some(p), Some(d), Some(r)) = (&j.proximal, &j.distal, &j.region) {
+            parent.insert(body(d), body(p));
+            if let Some(c) = at(&r.centre) {
+                joint_at.insert((body(p), body(d)), c);
+            }
+        }
+    }
+    pairs
+        .iter()
+        .filter_map(|(x, y)| {
+            let (bx, by) = (body(x), body(y));
+            let c = joint_at.get(&(bx.clone(), by.clone())).or_else(|| {
+                let p = parent.get(&by)?;
+                joint_at.get(&(bx, p.clone()))
+            })?;
+            Some(((x.clone(), y.clone()), *c))
+        })
+        .collect()
+}
+
 /// Open the joint cavities of the body (see the module doc): the joint-space hexes move to one
-/// part per articulating pair and side, the other bone's nodes they used are copied, and one
-/// `*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE` per part slides it on that bone.
-pub fn open(model: &mut FeModel, binding: &Binding, catalog: &Catalog) -> CavityReport {
+/// part per articulating pair and side, which rides on one bone of the pair (`rides_on`): the one
+/// that does not hold the joint's centre (the acetabulum, the tibial plateau), so that it slides on
+/// the convex bone that turns about that centre (the femoral head, the condyles). The nodes it
+/// shares with that bone or with tissue of another segment are copied, and one
+/// `*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE` per part slides it on the other bone.
+pub fn open(
+    model: &mut FeModel,
+    binding: &Binding,
+    catalog: &Catalog,
+    landmarks: &BTreeMap<String, [f64; 3]>,
+) -> CavityReport {
     let pairs = articulating_pairs(catalog);
+    let centres = pair_centres(catalog, landmarks, &pairs);
     let mut part_segment: HashMap<u64, &str> = HashMap::new();
     for (name, seg) in &binding.segments {
         for &p in &seg.parts {
@@ -116,13 +180,36 @@ pub fn open(model: &mut FeModel, binding: &Binding, catalog: &Catalog) -> Cavity
             }
         }
     }
+    // Which bone of each pair a joint space rides on: the one whose nodes stay farther from the
+    // joint's centre; without a centre, the proximal one.
+    let nearest = |seg: &str, c: [f64; 3]| -> f64 {
+        (0..n_nodes)
+            .filter(|&i| bone_of[i] == Some(seg))
+            .map(|i| {
+                let p = model.nodes[i].pos;
+                (0..3).map(|a| (p[a] - c[a]).powi(2)).sum::<f64>()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let ride: BTreeMap<(String, String), bool> = pairs
+        .iter()
+        .map(|(x, y)| {
+            let proximal = centres
+                .get(&(x.clone(), y.clone()))
+                .is_none_or(|&c| nearest(x, c) >= nearest(y, c));
+            ((x.clone(), y.clone()), proximal)
+        })
+        .collect();
     let mut report = CavityReport::default();
-    let mut copies: BTreeMap<usize, u64> = BTreeMap::new();
     let mut next_id = model.nodes.iter().map(|n| n.id).max().unwrap_or(0) + 1;
+    // Copies by (original node, the segment whose joint space uses it).
+    let mut copies: BTreeMap<(usize, &str), u64> = BTreeMap::new();
     let mut space_parts: BTreeMap<(String, String), u64> = BTreeMap::new();
     let mut hexes_of: BTreeMap<u64, usize> = BTreeMap::new();
     // The segments whose bones each joint-space part lies on.
     let mut facing: BTreeMap<u64, BTreeSet<String>> = BTreeMap::new();
+    // Joint-space hexes and the segment each rides on.
+    let mut cut: Vec<(usize, &str)> = Vec::new();
     for e in 0..model.elements.len() {
         let el = &model.elements[e];
         if el.kind != ElementKind::Hex8 || kind.get(&el.part) != Some(&PartKind::Flesh) {
@@ -136,62 +223,98 @@ pub fn open(model: &mut FeModel, binding: &Binding, catalog: &Catalog) -> Cavity
         else {
             continue;
         };
-        // Split off one bridged bone at a time until the hex bridges no articulating pair (a hex
-        // may touch three bones: femur, tibia and patella).
-        let mut ns = ns;
-        let mut first: Option<u64> = None;
-        loop {
-            let mut count: Vec<(&str, usize)> = Vec::new();
-            for &i in &ns {
-                if let Some(s) = bone_of.get(i).copied().flatten() {
-                    match count.iter_mut().find(|c| c.0 == s) {
-                        Some(c) => c.1 += 1,
-                        None => count.push((s, 1)),
-                    }
-                }
-            }
-            let mut best: Option<(&str, &str)> = None;
-            for (x, &(a, na)) in count.iter().enumerate() {
-                for &(b, nb) in &count[x + 1..] {
-                    let ab = pairs.contains(&(a.to_owned(), b.to_owned()));
-                    if !ab && !pairs.contains(&(b.to_owned(), a.to_owned())) {
-                        continue;
-                    }
-                    // It stays on the bone it shares more nodes with; on a tie, the proximal one.
-                    let own_a = na > nb || (na == nb && ab);
-                    let pick = if own_a { (a, b) } else { (b, a) };
-                    if best.is_none_or(|q| pick < q) {
-                        best = Some(pick);
-                    }
-                }
-            }
-            let Some((own, other)) = best else { break };
-            let part = *first.get_or_insert_with(|| {
-                let next_part = FIRST_JOINT_SPACE_PART + space_parts.len() as u64;
-                *space_parts
-                    .entry((own.to_owned(), other.to_owned()))
-                    .or_insert(next_part)
-            });
-            facing.entry(part).or_default().insert(other.to_owned());
-            for (slot, i) in ns.iter_mut().enumerate() {
-                if bone_of.get(*i).copied().flatten() == Some(other) {
-                    let id = *copies.entry(*i).or_insert_with(|| {
-                        next_id += 1;
-                        next_id - 1
-                    });
-                    model.elements[e].nodes[slot] = id;
-                    // A copy is soft tissue: it bridges nothing.
-                    *i = usize::MAX;
+        // A hex that bridges an articulating pair is a joint space: it rides on one bone of the
+        // pair (of the first pair by name where it bridges two, as femur, tibia and patella), and
+        // every node it has of another bone is copied.
+        let mut segs: Vec<&str> = ns.iter().filter_map(|&i| bone_of[i]).collect();
+        segs.sort_unstable();
+        segs.dedup();
+        let mut best: Option<(&str, &str)> = None;
+        for (x, &a) in segs.iter().enumerate() {
+            for &b in &segs[x + 1..] {
+                let (upper, lower) = if pairs.contains(&(a.to_owned(), b.to_owned())) {
+                    (a, b)
+                } else if pairs.contains(&(b.to_owned(), a.to_owned())) {
+                    (b, a)
+                } else {
+                    continue;
+                };
+                let on_upper = ride
+                    .get(&(upper.to_owned(), lower.to_owned()))
+                    .copied()
+                    .unwrap_or(true);
+                let pick = if on_upper {
+                    (upper, lower)
+                } else {
+                    (lower, upper)
+                };
+                if best.is_none_or(|q| pick < q) {
+                    best = Some(pick);
                 }
             }
         }
-        if let Some(part) = first {
-            model.elements[e].part = part;
-            *hexes_of.entry(part).or_default() += 1;
+        let Some((rides, other)) = best else { continue };
+        let next_part = FIRST_JOINT_SPACE_PART + space_parts.len() as u64;
+        let part = *space_parts
+            .entry((rides.to_owned(), other.to_owned()))
+            .or_insert(next_part);
+        for (slot, &i) in ns.iter().enumerate() {
+            if let Some(seg) = bone_of[i].filter(|&s| s != rides) {
+                facing.entry(part).or_default().insert(seg.to_owned());
+                let id = *copies.entry((i, rides)).or_insert_with(|| {
+                    next_id += 1;
+                    next_id - 1
+                });
+                model.elements[e].nodes[slot] = id;
+            }
+        }
+        model.elements[e].part = part;
+        *hexes_of.entry(part).or_default() += 1;
+        cut.push((e, rides));
+    }
+    // The soft nodes a joint space shares with tissue of another segment (the flesh on the bone
+    // it slides on, a joint space riding on another bone) are copied too: it is cut from all but
+    // its own bone's side.
+    let riding: HashMap<usize, &str> = cut.iter().copied().collect();
+    let mut touches: HashMap<usize, BTreeSet<&str>> = HashMap::new();
+    for (e, el) in model.elements.iter().enumerate() {
+        if el.kind != ElementKind::Hex8 || kind.get(&el.part) != Some(&PartKind::Flesh) {
+            continue;
+        }
+        let ns: Vec<usize> = el
+            .nodes
+            .iter()
+            .filter_map(|id| index.get(id).copied())
+            .collect();
+        let segs: BTreeSet<&str> = match riding.get(&e) {
+            Some(&r) => [r].into(),
+            None => ns.iter().filter_map(|&i| bone_of[i]).collect(),
+        };
+        for &i in ns.iter().filter(|&&i| bone_of[i].is_none()) {
+            touches.entry(i).or_default().extend(&segs);
+        }
+    }
+    for &(e, rides) in &cut {
+        for slot in 0..model.elements[e].nodes.len() {
+            let Some(&i) = index.get(&model.elements[e].nodes[slot]) else {
+                continue; // already a copy
+            };
+            let shared = touches
+                .get(&i)
+                .is_some_and(|t| t.iter().any(|&s| s != rides));
+            if bone_of[i].is_none() && shared {
+                let id = *copies.entry((i, rides)).or_insert_with(|| {
+                    next_id += 1;
+                    next_id - 1
+                });
+                model.elements[e].nodes[slot] = id;
+            }
         }
     }
     report.split_nodes = copies.len();
-    for (&i, &id) in &copies {
+    let mut new_nodes: Vec<(u64, usize)> = copies.iter().map(|(&(i, _), &id)| (id, i)).collect();
+    new_nodes.sort_unstable();
+    for (id, i) in new_nodes {
         let pos = model.nodes[i].pos;
         model.nodes.push(crate::model::Node { id, pos });
     }
@@ -231,6 +354,7 @@ pub fn open(model: &mut FeModel, binding: &Binding, catalog: &Catalog) -> Cavity
         report
             .parts
             .push((title, hexes_of.get(&id).copied().unwrap_or(0)));
+        report.rides_on.push((id, own));
     }
     report
 }

@@ -110,10 +110,20 @@ pub fn build_from(source: &Source, h: f64) -> Result<Body, BodyError> {
     let mut hexmesh = mesh::assemble(&core, &domain, &placed);
     mesh::improve(&mut hexmesh, &domain);
     let mut model = mesh::to_model(&hexmesh, &placed);
-    let binding = binding::make(&model, &hexmesh, &placed, &joints, &domain);
+    let mut binding = binding::make(&model, &hexmesh, &placed, &joints, &domain);
     let catalog =
         crate::kinematics::Catalog::builtin().map_err(|e| BodyError::Joints(e.to_string()))?;
-    let cavities = cavity::open(&mut model, &binding, &catalog);
+    let landmarks = crate::anatomy::Binding::from_value(&binding.to_json())
+        .and_then(|b| b.landmarks_on(&model))
+        .map_err(|e| BodyError::Joints(e.to_string()))?;
+    let cavities = cavity::open(&mut model, &binding, &catalog, &landmarks);
+    // A joint space is its bone's cartilage cap: it moves rigidly with that bone and slides on
+    // the other (its contact).
+    for (part, segment) in &cavities.rides_on {
+        if let Some(s) = binding.segments.get_mut(segment) {
+            s.parts.push(*part);
+        }
+    }
     let report = quality::report(&model, &domain, h);
     Ok(Body {
         model,

@@ -48,9 +48,29 @@ pub fn joint_pairs(
             b: a.max(b),
         })
         .collect();
+    // Only nodes of bone parts: a segment may also carry rigid soft tissue (a joint space riding
+    // on its bone) whose nodes lie on the other bone without being tied to it.
+    let bone_part: std::collections::HashSet<u64> = model
+        .parts
+        .iter()
+        .filter(|p| p.kind == crate::model::PartKind::Bone)
+        .map(|p| p.id)
+        .collect();
+    let mut on_bone = vec![false; model.nodes.len()];
+    for e in model
+        .elements
+        .iter()
+        .filter(|e| bone_part.contains(&e.part))
+    {
+        for id in e.node_ids() {
+            if let Some(&i) = index.get(id) {
+                on_bone[i] = true;
+            }
+        }
+    }
     let mut at: BTreeMap<[u64; 3], Vec<usize>> = BTreeMap::new();
     for (i, n) in model.nodes.iter().enumerate() {
-        if bone.get(i).copied().flatten().is_some() {
+        if on_bone[i] && bone.get(i).copied().flatten().is_some() {
             at.entry(n.pos.map(f64::to_bits)).or_default().push(i);
         }
     }

@@ -225,9 +225,22 @@ pub fn prepare_with_progress(
         })
         .collect();
 
+    // Rigid nodes at exactly the position of a soft node lie on a slit (a joint space riding on
+    // one bone, cut from the tissue of the other): as control points they would pin the soft node
+    // on the other side to their motion.
+    let slit: Vec<bool> = {
+        let soft: std::collections::HashSet<[u64; 3]> = (0..n)
+            .filter(|&i| bone_segment[i].is_none())
+            .map(|i| positions[i].map(f64::to_bits))
+            .collect();
+        (0..n)
+            .map(|i| bone_segment[i].is_some() && soft.contains(&positions[i].map(f64::to_bits)))
+            .collect()
+    };
     let ctx = RegionContext {
         positions,
         bone_segment,
+        slit: &slit,
         home: &home,
         region_of: &region_of,
         options,
@@ -508,6 +521,7 @@ impl NearSet {
 struct RegionContext<'a> {
     positions: &'a [[f64; 3]],
     bone_segment: &'a [Option<u32>],
+    slit: &'a [bool],
     home: &'a [u32],
     region_of: &'a [Option<u32>],
     options: &'a PrepareOptions,
@@ -531,7 +545,7 @@ impl RegionContext<'_> {
             .filter(|&i| {
                 let d = d2(&positions[i], &r.centre).sqrt();
                 match self.bone_segment[i] {
-                    Some(_) => d < inner,
+                    Some(_) => d < inner && !self.slit[i],
                     None => self.region_of[i].is_none() && d >= r.radius && d < outer,
                 }
             })

@@ -211,6 +211,9 @@ pub fn untangle(
     target: f64,
     max_sweeps: usize,
 ) -> UntangleReport {
+    // Aim a hair above the target: a hex left exactly at it must still read as at it when the
+    // scaled Jacobian is evaluated again elsewhere, in another order of rounding.
+    let target = target + 1e-9;
     let n = x.len();
     let valid: Vec<bool> = hexes
         .iter()
