@@ -1,8 +1,9 @@
 //! The limit of every motion on a model: for each settable motion and direction, the largest angle
 //! (in steps of `--step` degrees, up to the end of its normal range) with no inverted element
 //! (hex or shell) and every hex's scaled Jacobian at least 0.2, for plain kriging (the blend table)
-//! and for the refined pose (`repose pose --stepped STEP --untangle`), and at the first angle that
-//! fails, what the worst hex touches. Prints Markdown.
+//! and for the refined pose (`repose pose --stepped STEP --untangle`), the deepest contact
+//! penetration at the refined limit, and at the first angle that fails, what the worst hex touches.
+//! Prints Markdown.
 //!
 //! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--only MOTION]`
 
@@ -104,8 +105,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         format!("{} (element {}): {on}", title[&e.part], e.id)
     };
     let ok = |(inv, sj, _): (usize, f64, usize)| inv == 0 && sj >= 0.2;
-    println!("| motion | direction | normal range end | plain: limit | refined: limit | refined fails at | worst hex there |");
-    println!("|---|---|---|---|---|---|---|");
+    let contacts = repose::io::keyword::contact_sides(&model);
+    let tol = repose::smoothing::tolerance(&model);
+    println!("| motion | direction | normal range end | plain: limit | refined: limit | deepest contact penetration there, mm | refined fails at | worst hex there |");
+    println!("|---|---|---|---|---|---|---|---|");
     for (_, m) in catalog.motions().filter(|(_, m)| m.coupled.is_none()) {
         if only.as_deref().is_some_and(|o| o != m.id) {
             continue;
@@ -131,7 +134,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 plain = angle(k);
             }
             // Refined: one walk in steps, untangling a copy at every angle.
-            let (mut refined, mut fail) = (0.0, None);
+            let (mut refined, mut fail, mut deepest) = (0.0, None, 0.0_f64);
             let posture = Posture::new().with(&m.id, angle(n));
             let mut bad: Option<String> = None;
             p.pose_stepped_each(&posture, Blend::Kriging, n, &options, &mut |k, x| {
@@ -140,6 +143,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let j = judge(&model, &index, &y);
                 if ok(j) {
                     refined = angle(k);
+                    deepest = repose::quality::penetrations(&model, &contacts, &y, tol)
+                        .iter()
+                        .map(|q| q.deepest_mm)
+                        .fold(0.0, f64::max);
                     true
                 } else {
                     fail = Some(angle(k));
@@ -153,7 +160,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             })?;
             println!(
-                "| {} | {name} | {} | {} | {} | {} | {} |",
+                "| {} | {name} | {} | {} | {} | {deepest:.1} | {} | {} |",
                 m.id,
                 sign * end,
                 deg(plain),

@@ -547,39 +547,52 @@ fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
     }
 }
 
-/// Each joint space rides on one bone of its pair, the one away from the joint's centre (the
-/// acetabulum, the tibial plateau: it slides on the femoral head and condyles), as a part of that
-/// bone's segment, and shares no node with bone or tissue of another segment.
+/// The joint spaces of the hips and knees ride on one bone of their pair, the one away from the
+/// joint's centre (the acetabulum, the tibial plateau: they slide on the femoral head and condyles),
+/// as a part of that bone's segment, and share no node with bone or tissue of another segment. The
+/// other joint spaces belong to no segment (their copies are soft tissue).
 #[test]
 fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
     let b = coarse();
     let kind: HashMap<u64, PartKind> = b.model.parts.iter().map(|p| (p.id, p.kind)).collect();
     let (_, of_part) = segments(b);
-    let spaces: Vec<&repose::model::Part> = b
+    let all: Vec<&repose::model::Part> = b
         .model
         .parts
         .iter()
         .filter(|p| p.title.starts_with("joint space "))
         .collect();
-    assert!(!spaces.is_empty());
+    let spaces: Vec<&repose::model::Part> = all
+        .iter()
+        .copied()
+        .filter(|p| of_part.contains_key(&p.id))
+        .collect();
     for side in ["_l", "_r"] {
         for title in [
             format!("joint space tibia{side} against femur{side}"),
             format!("joint space pelvis against femur{side}"),
         ] {
-            assert!(spaces.iter().any(|p| p.title == title), "no part {title}");
+            assert!(
+                spaces.iter().any(|p| p.title == title),
+                "no riding part {title}"
+            );
         }
     }
-    for p in &spaces {
+    for p in &all {
         let rest = p.title.trim_start_matches("joint space ");
         let (own, other) = rest.split_once(" against ").expect("title");
-        assert_eq!(
-            of_part.get(&p.id).map(String::as_str),
-            Some(own),
-            "{}",
-            p.title
-        );
         assert_ne!(own, other);
+        match of_part.get(&p.id) {
+            Some(s) => {
+                assert_eq!(s, own, "{}", p.title);
+                assert!(other.starts_with("femur_"), "{} rides", p.title);
+            }
+            None => assert!(
+                !(other.starts_with("femur_") && (own == "pelvis" || own.starts_with("tibia_"))),
+                "{} does not ride",
+                p.title
+            ),
+        }
     }
     // The segment whose tissue each node belongs to: bones by their segment, joint spaces by the
     // segment they ride on; flesh hexes lend a node the segments of the bones they touch.
@@ -1184,4 +1197,45 @@ fn mouth_and_eyes_are_closed_and_followed_within_a_grid_size() {
         d > 0.0 && d <= h,
         "closed mouth and eyes {d} mm from the mesh"
     );
+}
+
+/// Contact penetration on the body (standard level: at coarse the knee's joint space touches the
+/// femur only at its edges): at rest no joint space lies inside the bone it slides on; with
+/// the femur moved 1 mm into the knee's joint space (which rides on the tibia and slides on the
+/// femur's condyles), its nodes on the flat faces are found 1 mm deep, and none deeper.
+#[test]
+fn joint_space_contacts_find_a_bone_pushed_into_them() {
+    let b = standard();
+    let contacts = repose::io::keyword::contact_sides(&b.model);
+    assert_eq!(contacts.len(), b.cavities.parts.len());
+    let x = b.model.positions();
+    let rest = repose::quality::penetrations(&b.model, &contacts, &x, 1e-6);
+    assert!(rest.iter().all(|p| p.nodes == 0), "{rest:?}");
+    let knee = contacts
+        .iter()
+        .position(|c| c.title == "joint space tibia_r against femur_r")
+        .expect("knee contact");
+    let kind: HashMap<u64, PartKind> = b.model.parts.iter().map(|p| (p.id, p.kind)).collect();
+    let (_, of_part) = segments(b);
+    let index: HashMap<u64, usize> = b
+        .model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.id, i))
+        .collect();
+    let mut y = x.clone();
+    let mut moved = HashSet::new();
+    for e in &b.model.elements {
+        if kind[&e.part] == PartKind::Bone && of_part[&e.part] == "femur_r" {
+            for n in e.node_ids() {
+                if moved.insert(*n) {
+                    y[index[n]][2] -= 1.0;
+                }
+            }
+        }
+    }
+    let pushed = repose::quality::penetrations(&b.model, &contacts[knee..=knee], &y, 1e-6);
+    assert!(pushed[0].nodes > 0);
+    assert!((pushed[0].deepest_mm - 1.0).abs() < 1e-9, "{:?}", pushed[0]);
 }

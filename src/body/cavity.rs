@@ -22,6 +22,9 @@ use super::binding::Binding;
 use crate::kinematics::{Catalog, PointSpec, RIGID_ATTACHMENTS};
 use crate::model::{ElementKind, FeModel, Part, PartKind, PartSet, VerbatimBlock};
 
+/// Joints whose joint spaces ride on one bone and slide on the other (see [`open`]).
+pub const RIDING_JOINTS: [&str; 2] = ["hip", "knee"];
+
 /// First part id of the joint-space parts (bones are 11.., flesh 1, skin 2).
 pub const FIRST_JOINT_SPACE_PART: u64 = 101;
 /// Part-set ids of the bones each joint space slides on: this plus the part id.
@@ -88,14 +91,14 @@ pub fn articulating_pairs(catalog: &Catalog) -> BTreeSet<(String, String)> {
     pairs
 }
 
-/// The centre of the joint across which each articulating pair moves (by `pairs`' names): the
-/// region centre of the joint from the upper body of the pair to the lower one or to its parent
+/// The joint across which each articulating pair moves, and its centre (by `pairs`' names): the
+/// joint and region centre of the joint from the upper body of the pair to the lower one or to its parent
 /// (the elbow for the humerus against the radius). Pairs without one are left out.
 pub fn pair_centres(
     catalog: &Catalog,
     landmarks: &BTreeMap<String, [f64; 3]>,
     pairs: &BTreeSet<(String, String)>,
-) -> BTreeMap<(String, String), [f64; 3]> {
+) -> BTreeMap<(String, String), (String, [f64; 3])> {
     let body = |s: &str| -> String {
         let mut s = s.to_owned();
         while let Some((_, p)) = RIGID_ATTACHMENTS.iter().find(|(c, _)| *c == s) {
@@ -117,14 +120,14 @@ pub fn pair_centres(
         }
         (!names.is_empty()).then_some(c)
     };
-    // (upper body, lower body) -> centre, and each body's parent body.
-    let mut joint_at: BTreeMap<(String, String), [f64; 3]> = BTreeMap::new();
+    // (upper body, lower body) -> (joint, centre), and each body's parent body.
+    let mut joint_at: BTreeMap<(String, String), (String, [f64; 3])> = BTreeMap::new();
     let mut parent: BTreeMap<String, String> = BTreeMap::new();
     for j in catalog.joints.iter().filter(|j| j.levels.is_none()) {
         if let (Some(p), Some(d), Some(r)) = (&j.proximal, &j.distal, &j.region) {
             parent.insert(body(d), body(p));
             if let Some(c) = at(&r.centre) {
-                joint_at.insert((body(p), body(d)), c);
+                joint_at.insert((body(p), body(d)), (j.joint.clone(), c));
             }
         }
     }
@@ -136,7 +139,7 @@ pub fn pair_centres(
                 let p = parent.get(&by)?;
                 joint_at.get(&(bx, p.clone()))
             })?;
-            Some(((x.clone(), y.clone()), *c))
+            Some(((x.clone(), y.clone()), c.clone()))
         })
         .collect()
 }
@@ -180,8 +183,8 @@ pub fn open(
             }
         }
     }
-    // Which bone of each pair a joint space rides on: the one whose nodes stay farther from the
-    // joint's centre; without a centre, the proximal one.
+    // Which bone of each riding pair a joint space rides on (true: the upper): the one whose
+    // nodes stay farther from the joint's centre.
     let nearest = |seg: &str, c: [f64; 3]| -> f64 {
         (0..n_nodes)
             .filter(|&i| bone_of[i] == Some(seg))
@@ -191,14 +194,14 @@ pub fn open(
             })
             .fold(f64::INFINITY, f64::min)
     };
-    let ride: BTreeMap<(String, String), bool> = pairs
+    let ride: BTreeMap<(String, String), bool> = centres
         .iter()
-        .map(|(x, y)| {
-            let proximal = centres
-                .get(&(x.clone(), y.clone()))
-                .is_none_or(|&c| nearest(x, c) >= nearest(y, c));
-            ((x.clone(), y.clone()), proximal)
+        .filter(|(_, (joint, _))| {
+            RIDING_JOINTS
+                .iter()
+                .any(|r| joint == r || joint.strip_prefix(r).is_some_and(|s| s.starts_with('_')))
         })
+        .map(|((x, y), (_, c))| ((x.clone(), y.clone()), nearest(x, *c) >= nearest(y, *c)))
         .collect();
     let mut report = CavityReport::default();
     let mut next_id = model.nodes.iter().map(|n| n.id).max().unwrap_or(0) + 1;
@@ -208,8 +211,9 @@ pub fn open(
     let mut hexes_of: BTreeMap<u64, usize> = BTreeMap::new();
     // The segments whose bones each joint-space part lies on.
     let mut facing: BTreeMap<u64, BTreeSet<String>> = BTreeMap::new();
-    // Joint-space hexes and the segment each rides on.
+    // Joint-space hexes of riding pairs and the segment each rides on; the riding parts.
     let mut cut: Vec<(usize, &str)> = Vec::new();
+    let mut riding_parts: BTreeSet<u64> = BTreeSet::new();
     for e in 0..model.elements.len() {
         let el = &model.elements[e];
         if el.kind != ElementKind::Hex8 || kind.get(&el.part) != Some(&PartKind::Flesh) {
@@ -229,7 +233,7 @@ pub fn open(
         let mut segs: Vec<&str> = ns.iter().filter_map(|&i| bone_of[i]).collect();
         segs.sort_unstable();
         segs.dedup();
-        let mut best: Option<(&str, &str)> = None;
+        let mut best: Option<(&str, &str, bool)> = None;
         for (x, &a) in segs.iter().enumerate() {
             for &b in &segs[x + 1..] {
                 let (upper, lower) = if pairs.contains(&(a.to_owned(), b.to_owned())) {
@@ -239,29 +243,35 @@ pub fn open(
                 } else {
                     continue;
                 };
-                let on_upper = ride
-                    .get(&(upper.to_owned(), lower.to_owned()))
-                    .copied()
-                    .unwrap_or(true);
+                // A riding pair's joint space rides on the bone `ride` names; another stays with
+                // the bone it shares more nodes with (on a tie, the upper one).
+                let count = |s: &str| ns.iter().filter(|&&i| bone_of[i] == Some(s)).count();
+                let rides = ride.get(&(upper.to_owned(), lower.to_owned())).copied();
+                let on_upper = rides.unwrap_or_else(|| count(upper) >= count(lower));
                 let pick = if on_upper {
-                    (upper, lower)
+                    (upper, lower, rides.is_some())
                 } else {
-                    (lower, upper)
+                    (lower, upper, rides.is_some())
                 };
                 if best.is_none_or(|q| pick < q) {
                     best = Some(pick);
                 }
             }
         }
-        let Some((rides, other)) = best else { continue };
+        let Some((own, other, riding)) = best else {
+            continue;
+        };
         let next_part = FIRST_JOINT_SPACE_PART + space_parts.len() as u64;
         let part = *space_parts
-            .entry((rides.to_owned(), other.to_owned()))
+            .entry((own.to_owned(), other.to_owned()))
             .or_insert(next_part);
+        if riding {
+            riding_parts.insert(part);
+        }
         for (slot, &i) in ns.iter().enumerate() {
-            if let Some(seg) = bone_of[i].filter(|&s| s != rides) {
+            if let Some(seg) = bone_of[i].filter(|&s| s != own) {
                 facing.entry(part).or_default().insert(seg.to_owned());
-                let id = *copies.entry((i, rides)).or_insert_with(|| {
+                let id = *copies.entry((i, own)).or_insert_with(|| {
                     next_id += 1;
                     next_id - 1
                 });
@@ -270,7 +280,9 @@ pub fn open(
         }
         model.elements[e].part = part;
         *hexes_of.entry(part).or_default() += 1;
-        cut.push((e, rides));
+        if riding {
+            cut.push((e, own));
+        }
     }
     // The soft nodes a joint space shares with tissue of another segment (the flesh on the bone
     // it slides on, a joint space riding on another bone) are copied too: it is cut from all but
@@ -354,7 +366,9 @@ pub fn open(
         report
             .parts
             .push((title, hexes_of.get(&id).copied().unwrap_or(0)));
-        report.rides_on.push((id, own));
+        if riding_parts.contains(&id) {
+            report.rides_on.push((id, own));
+        }
     }
     report
 }

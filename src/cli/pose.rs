@@ -337,6 +337,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             eprintln!("  pass --merge-joints to merge coincident pairs again on export");
         }
     }
+    report_penetrations(&loaded.model, &after, tol);
     let moved = before.iter().zip(&after).filter(|(a, b)| a != b).count();
     let written = load::save(&loaded, &after, &args.output, false, !args.deck)?;
     println!(
@@ -348,6 +349,36 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// Say which part-to-part contacts of the model have slave nodes inside their master side after the
+/// pose (LS-DYNA moves them out at the start of a run, with a warning).
+fn report_penetrations(model: &repose::model::FeModel, x: &[[f64; 3]], tol: f64) {
+    let contacts = repose::io::keyword::contact_sides(model);
+    let mut found = repose::quality::penetrations(model, &contacts, x, tol);
+    found.retain(|p| p.nodes > 0);
+    if found.is_empty() {
+        return;
+    }
+    found.sort_by(|a, b| b.deepest_mm.total_cmp(&a.deepest_mm));
+    eprintln!(
+        "note: {} of {} contacts have slave nodes inside their master side (deeper than {tol:.1e} mm):",
+        found.len(),
+        contacts.len()
+    );
+    for p in found.iter().take(5) {
+        eprintln!(
+            "  {}: {} nodes, deepest {:.2} mm (node {})",
+            if p.title.is_empty() {
+                "contact"
+            } else {
+                &p.title
+            },
+            p.nodes,
+            p.deepest_mm,
+            p.deepest_node.unwrap_or(0)
+        );
+    }
 }
 
 /// The positioner of a loaded model: from the blend table cached in it when that table fits, else

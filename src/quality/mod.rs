@@ -11,12 +11,14 @@ mod geom;
 mod hex_batch;
 mod hex_corners;
 mod metrics;
+mod penetration;
 mod report;
 pub mod timestep;
 mod verdict;
 
 pub use hex_batch::hex_qualities;
 pub use metrics::{element_quality, ElementQuality, Metric, PENTA6_TO_VTK_WEDGE};
+pub use penetration::{penetrations, Penetration};
 pub use report::{
     evaluate, ElementRecord, Extreme, Histogram, MaterialSource, MetricStats, PartSummary,
     QualityOptions, QualityReport, Summary, ThresholdCounts, Thresholds, CONVENTIONS,

@@ -1,6 +1,7 @@
 //! LS-DYNA keyword decks: reader (fixed columns, free format, long format, includes) and writers
 //! (a `*NODE` include; the whole deck with only node coordinates changed; a model as one deck).
 
+mod contacts;
 mod degenerate;
 mod expr;
 mod fields;
@@ -8,6 +9,7 @@ mod joints;
 mod read;
 mod write;
 
+pub use contacts::{contact_sides, ContactSides};
 pub use fields::{format_real, parse_real, Format};
 pub use joints::{joint_node_pairs, JointPair};
 pub use read::{read_deck, read_model, Deck, DeckFile, Loader, ReadOptions, Warning};
