@@ -1,15 +1,18 @@
 //! Joint spaces: where two articulating bones lie within a cell of each other, the flesh hexes
 //! that touch both (the joint space) become a part of their own, and the mesh is split between
-//! them and one of the two bones: they keep the nodes of the bone they share more nodes with (on a
-//! tie, the proximal one) and get copies of the other bone's nodes, which are soft tissue. A
+//! them and the other bone: they keep the nodes of one bone and get copies of the other's. A
 //! `*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE` lets them slide on that bone in the deck.
 //!
 //! Without it, a joint-space hex has nodes on both bones, and the bones' slide past each other
 //! (r x angle: 25 mm at 60 deg of knee flexion across a 12 mm space) shears it inside out, whatever
-//! the tissue blend does and with nothing left to move. With the split, the copies follow the
-//! kriged tissue like any soft node (in the reference posture, and under any blend, exactly where
-//! the bone is), and the untangling after a pose may move them. Production HBMs model the same
-//! cavity: cartilage on each bone, a sliding contact between them, the capsule around.
+//! the tissue blend does and with nothing left to move. Production HBMs model the same cavity:
+//! cartilage on each bone, a sliding contact between them, the capsule around.
+//!
+//! At the hips and knees ([`RIDING_JOINTS`]) the joint space rides on the socket or plateau: it
+//! joins that bone's segment (rigid tissue) and is cut from every other segment's tissue, so it
+//! slides on the femoral head or condyles. Elsewhere it keeps the bone it shares more nodes with and
+//! its copies are soft tissue, which the kriging moves with the other bone and the untangling after
+//! a pose may move (riding there measured worse: docs/reference-body.md, "Joint spaces").
 //!
 //! Articulating pairs come from the joints of one level in `joints/`: a segment and its parent or
 //! grandparent (humerus and radius), where segments held to a parent with no joint move as one with
@@ -145,11 +148,10 @@ pub fn pair_centres(
 }
 
 /// Open the joint cavities of the body (see the module doc): the joint-space hexes move to one
-/// part per articulating pair and side, which rides on one bone of the pair (`rides_on`): the one
-/// that does not hold the joint's centre (the acetabulum, the tibial plateau), so that it slides on
-/// the convex bone that turns about that centre (the femoral head, the condyles). The nodes it
-/// shares with that bone or with tissue of another segment are copied, and one
-/// `*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE` per part slides it on the other bone.
+/// part per articulating pair, side and kept bone. A riding pair's part keeps the bone that does not
+/// hold the joint's centre (the acetabulum, the tibial plateau) and is listed in `rides_on`; its
+/// soft nodes shared with tissue of another segment are copied too. One
+/// `*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE` per part slides it on the bones it was cut from.
 pub fn open(
     model: &mut FeModel,
     binding: &Binding,

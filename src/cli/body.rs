@@ -116,8 +116,9 @@ pub fn run(level: &str, anny: Option<&Path>, output: &Path, report: bool) -> Res
     }
     let c = &body.cavities;
     println!(
-        "joint spaces: {} parts, {} hexes, {} bone nodes split off",
+        "joint spaces: {} parts ({} riding on a bone), {} hexes, {} nodes split off",
         c.parts.len(),
+        c.rides_on.len(),
         c.parts.iter().map(|p| p.1).sum::<usize>(),
         c.split_nodes
     );
