@@ -547,10 +547,10 @@ fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
     }
 }
 
-/// The joint spaces of the hips and knees ride on one bone of their pair, the one away from the
-/// joint's centre (the acetabulum, the tibial plateau: they slide on the femoral head and condyles),
-/// as a part of that bone's segment, and share no node with bone or tissue of another segment. The
-/// other joint spaces belong to no segment (their copies are soft tissue).
+/// The knees' joint spaces ride on one bone of their pair, the one away from the joint's centre (the
+/// tibial plateau: they slide on the femoral condyles), as a part of that bone's segment, and share
+/// no node with bone or tissue of another segment. The other joint spaces (the hips' among them)
+/// belong to no segment (their copies are soft tissue).
 #[test]
 fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
     let b = coarse();
@@ -585,10 +585,14 @@ fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
         match of_part.get(&p.id) {
             Some(s) => {
                 assert_eq!(s, own, "{}", p.title);
-                assert!(other.starts_with("femur_"), "{} rides", p.title);
+                assert!(
+                    own.starts_with("tibia_") && other.starts_with("femur_"),
+                    "{} rides",
+                    p.title
+                );
             }
             None => assert!(
-                !(other.starts_with("femur_") && (own == "pelvis" || own.starts_with("tibia_"))),
+                !(own.starts_with("tibia_") && other.starts_with("femur_")),
                 "{} does not ride",
                 p.title
             ),

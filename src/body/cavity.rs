@@ -8,9 +8,9 @@
 //! the tissue blend does and with nothing left to move. Production HBMs model the same cavity:
 //! cartilage on each bone, a sliding contact between them, the capsule around.
 //!
-//! At the hips and knees ([`RIDING_JOINTS`]) the joint space rides on the socket or plateau: it
-//! joins that bone's segment (rigid tissue) and is cut from every other segment's tissue, so it
-//! slides on the femoral head or condyles. Elsewhere it keeps the bone it shares more nodes with and
+//! At the knees ([`RIDING_JOINTS`]) the joint space rides on the tibial plateau: it joins the
+//! tibia's segment (rigid tissue) and is cut from every other segment's tissue, so it slides on the
+//! femoral condyles. Elsewhere it keeps the bone it shares more nodes with and
 //! its copies are soft tissue, which the kriging moves with the other bone and the untangling after
 //! a pose may move (riding there measured worse: docs/reference-body.md, "Joint spaces").
 //!
@@ -26,7 +26,7 @@ use crate::kinematics::{Catalog, PointSpec, RIGID_ATTACHMENTS};
 use crate::model::{ElementKind, FeModel, Part, PartKind, PartSet, VerbatimBlock};
 
 /// Joints whose joint spaces ride on one bone and slide on the other (see [`open`]).
-pub const RIDING_JOINTS: [&str; 2] = ["hip", "knee"];
+pub const RIDING_JOINTS: [&str; 1] = ["knee"];
 
 /// First part id of the joint-space parts (bones are 11.., flesh 1, skin 2).
 pub const FIRST_JOINT_SPACE_PART: u64 = 101;
@@ -149,7 +149,7 @@ pub fn pair_centres(
 
 /// Open the joint cavities of the body (see the module doc): the joint-space hexes move to one
 /// part per articulating pair, side and kept bone. A riding pair's part keeps the bone that does not
-/// hold the joint's centre (the acetabulum, the tibial plateau) and is listed in `rides_on`; its
+/// hold the joint's centre (the tibial plateau, not the condyles) and is listed in `rides_on`; its
 /// soft nodes shared with tissue of another segment are copied too. One
 /// `*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE` per part slides it on the bones it was cut from.
 pub fn open(

@@ -161,7 +161,7 @@ pub fn merge(model: &FeModel, pairs: &[NodePair], posed: &mut [[f64; 3]]) -> usi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Node;
+    use crate::model::{Element, ElementKind, Node, Part, PartKind};
 
     #[test]
     fn coincident_bone_nodes_of_two_segments_pair_and_are_checked() {
@@ -183,11 +183,43 @@ mod tests {
                     id: 13,
                     pos: [5.0, 0.0, 0.0],
                 },
+                Node {
+                    id: 14,
+                    pos: [0.0, 0.0, 0.0],
+                },
             ],
+            parts: vec![
+                Part {
+                    id: 1,
+                    kind: PartKind::Bone,
+                    ..Part::default()
+                },
+                Part {
+                    id: 2,
+                    kind: PartKind::Bone,
+                    ..Part::default()
+                },
+                Part {
+                    id: 3,
+                    kind: PartKind::Flesh,
+                    ..Part::default()
+                },
+            ],
+            elements: [(1, [10, 12, 13]), (2, [11, 13, 12]), (3, [14, 13, 12])]
+                .into_iter()
+                .enumerate()
+                .map(|(k, (part, n))| Element {
+                    id: k as u64 + 1,
+                    part,
+                    kind: ElementKind::Tri3,
+                    nodes: [n[0], n[1], n[2], 0, 0, 0, 0, 0],
+                })
+                .collect(),
             ..FeModel::default()
         };
-        // 10 and 12 are on the same segment: not a pair; 11 is on another; 13 is soft tissue.
-        let bone = [Some(0), Some(1), Some(0), None];
+        // 10 and 12 are on the same segment: not a pair; 11 is on another; 13 is soft tissue; 14
+        // moves with segment 1 but is no bone node (a joint space riding on that bone): not a pair.
+        let bone = [Some(0), Some(1), Some(0), None, Some(1)];
         let pairs = joint_pairs(&model, &bone, &[(13, 10), (99, 10)]);
         assert_eq!(
             pairs,
