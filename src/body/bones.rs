@@ -35,6 +35,9 @@ impl Side {
     }
 }
 
+/// How far `SideJoints::toe_tip` lies behind the skin's farthest vertex along the foot, mm.
+pub const TOE_TIP_BACK_MM: f64 = 8.0;
+
 /// The joint centres of one side, project frame.
 #[derive(Clone, Debug)]
 pub struct SideJoints {
@@ -101,7 +104,7 @@ impl Joints {
             let knee = recentre(head(&n("lowerleg01"))?, hip, skin);
             let ankle = recentre(head(&n("foot"))?, knee, skin);
             let hand_end = farthest(skin, wrist, sub(tail(&n("finger3-3"))?, wrist), 260.0, 8.0);
-            let toe_tip = farthest(skin, ankle, [1.0, 0.0, -0.3], 300.0, 8.0);
+            let toe_tip = farthest(skin, ankle, [1.0, 0.0, -0.3], 300.0, TOE_TIP_BACK_MM);
             let thumb = head(&n("finger1-1"))?;
             let pinky = head(&n("finger5-1"))?;
             let fore = normalize(sub(wrist, elbow));

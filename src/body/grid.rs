@@ -4,6 +4,7 @@
 
 use super::bones::Joints;
 use super::geom::{add, dist_segment, normalize, scale, sub, V3};
+use super::paddle::Paddle;
 use super::source::Source;
 use super::surface::Surface;
 use super::BodyError;
@@ -64,14 +65,60 @@ impl Ellipsoid {
     }
 }
 
-/// What the mesh fills: the inside of the skin united with the mittens (capsules around the hands
-/// and forearms that keep them at least a few cells thick), and the grid.
+/// A mitten: a capsule (forearms, shanks, feet) or the hand's paddle.
+#[derive(Clone, Debug)]
+pub enum Mitten {
+    Capsule(Capsule),
+    Paddle(Paddle),
+}
+
+impl Mitten {
+    /// Signed distance, positive inside (far from a paddle an upper bound, still negative).
+    pub fn sd(&self, p: V3) -> f64 {
+        match self {
+            Mitten::Capsule(c) => c.sd(p),
+            Mitten::Paddle(m) => m.sd(p),
+        }
+    }
+    pub fn surface_point(&self, p: V3) -> V3 {
+        match self {
+            Mitten::Capsule(c) => c.surface_point(p),
+            Mitten::Paddle(m) => m.surface_point(p),
+        }
+    }
+    /// Whether the mitten may reach within `margin` of the vertical line through `(x, y)`.
+    fn near_column(&self, x: f64, y: f64, margin: f64) -> bool {
+        match self {
+            Mitten::Capsule(c) => {
+                dist_segment([x, y, 0.0], [c.a[0], c.a[1], 0.0], [c.b[0], c.b[1], 0.0])
+                    <= c.r + margin
+            }
+            Mitten::Paddle(m) => {
+                let (lo, hi) = m.bounds();
+                (0..2).all(|a| [x, y][a] >= lo[a] - margin && [x, y][a] <= hi[a] + margin)
+            }
+        }
+    }
+    /// The mitten's bounding box.
+    fn bounds(&self) -> (V3, V3) {
+        match self {
+            Mitten::Capsule(c) => (
+                std::array::from_fn(|a| c.a[a].min(c.b[a]) - c.r),
+                std::array::from_fn(|a| c.a[a].max(c.b[a]) + c.r),
+            ),
+            Mitten::Paddle(m) => m.bounds(),
+        }
+    }
+}
+
+/// What the mesh fills: the inside of the skin united with the mittens (around the hands,
+/// forearms, shanks and feet, that keep them at least a few cells thick), and the grid.
 pub struct Domain {
     /// The skin with its mouth and eye pockets closed (`pockets`).
     pub skin: Surface,
     /// The closed pockets and the skin vertices they removed.
     pub pockets: super::pockets::PocketReport,
-    pub mittens: Vec<Capsule>,
+    pub mittens: Vec<Mitten>,
     /// The head's inner fill: the skin's mouth and eye pockets reach deep into the head.
     pub fills: Vec<Ellipsoid>,
     pub h: f64,
@@ -108,42 +155,50 @@ impl Domain {
         let (closed, pockets) = super::pockets::close(&source.skin, &seeds);
         let skin = Surface::new(closed.vertices, closed.triangles, (2.0 * h).max(10.0));
         let r = (2.4 * h).max(11.0);
+        // The left hand's paddle, mirrored exactly for the right; the capsule it replaces if the
+        // hand spans no volume.
+        let paddle = hand_paddle(&skin.vertices, &joints.left, r - FINGER_HALF_THICKNESS_MM);
         let mut mittens = Vec::new();
         for side in [super::bones::Side::L, super::bones::Side::R] {
             let s = joints.side(side);
-            mittens.push(Capsule {
-                a: s.wrist,
-                b: s.hand_end_inner,
-                r,
+            mittens.push(match (&paddle, side) {
+                (Some(p), super::bones::Side::L) => Mitten::Paddle(p.clone()),
+                (Some(p), super::bones::Side::R) => Mitten::Paddle(p.mirrored()),
+                (None, _) => Mitten::Capsule(Capsule {
+                    a: s.wrist,
+                    b: s.hand_end_inner,
+                    r,
+                }),
             });
-            mittens.push(Capsule {
+            mittens.push(Mitten::Capsule(Capsule {
                 a: s.elbow,
                 b: s.wrist,
                 r,
-            });
-            mittens.push(Capsule {
+            }));
+            mittens.push(Mitten::Capsule(Capsule {
                 a: s.knee,
                 b: s.ankle,
                 r,
-            });
-            // At grids of 10 mm and more the forefoot and the toes are under three cells thick
+            }));
+            // At grids of 6 mm and more the forefoot and the toes are under three cells thick
             // and would be lost: capsules resting on the floor (Z = 0) from the midfoot to the
             // big toe's tip and to the little toe's (the fifth MTP joint plus the big toe's
             // length beyond its MTP joint), and between the two tips, keep the front of the foot
-            // (a foot mitten).
-            if h >= 10.0 {
-                let rf = 1.9 * h;
+            // (a foot mitten). Their ends reach the skin's toe tip (`toe_tip` lies
+            // `TOE_TIP_BACK_MM` behind it).
+            if h >= FOOT_MITTEN_MIN_GRID_MM {
+                let rf = (1.9 * h).max(FOOT_MITTEN_MIN_RADIUS_MM);
                 let floor = |p: V3| [p[0], p[1], rf];
                 let a = floor(add(s.ankle, [10.0, 0.0, 0.0]));
                 let toe = sub(s.toe_tip, s.mtp1);
                 let inward = |tip: V3| {
                     let ahead = normalize(sub(tip, a));
-                    add(tip, scale(ahead, -rf))
+                    add(tip, scale(ahead, super::bones::TOE_TIP_BACK_MM - rf))
                 };
                 let big = inward(floor(s.toe_tip));
                 let little = inward(floor(add(s.mtp5, toe)));
                 for (p, q) in [(a, big), (a, little), (big, little)] {
-                    mittens.push(Capsule { a: p, b: q, r: rf });
+                    mittens.push(Mitten::Capsule(Capsule { a: p, b: q, r: rf }));
                 }
             }
         }
@@ -157,12 +212,11 @@ impl Domain {
                 hi[a] = hi[a].max(p[a]);
             }
         }
-        for c in &mittens {
-            for p in [c.a, c.b] {
-                for a in 0..3 {
-                    lo[a] = lo[a].min(p[a] - c.r);
-                    hi[a] = hi[a].max(p[a] + c.r);
-                }
+        for m in &mittens {
+            let (mlo, mhi) = m.bounds();
+            for a in 0..3 {
+                lo[a] = lo[a].min(mlo[a]);
+                hi[a] = hi[a].max(mhi[a]);
             }
         }
         // Y: an odd number of cells centred on the midplane, so that a cell column lies on it.
@@ -301,6 +355,11 @@ impl Domain {
         let skin_ok = self.mitten_sd(qs) <= 1e-9;
         let mut best = if skin_ok { Some((ds, qs)) } else { None };
         for c in &self.mittens {
+            // A capsule far beyond the skin's closest point belongs to another limb (the foot
+            // mitten for a point at the elbow): not a candidate.
+            if -c.sd(p) > ds + 10.0 * self.h {
+                continue;
+            }
             let q = c.surface_point(p);
             let d = super::geom::dist(p, q);
             let others = self
@@ -308,8 +367,6 @@ impl Domain {
                 .iter()
                 .filter(|o| !std::ptr::eq(*o, c))
                 .all(|o| o.sd(q) <= 1e-9);
-            // A capsule far beyond the skin's closest point belongs to another limb (the foot
-            // mitten for a point at the elbow): not a candidate.
             let near = d <= ds + 10.0 * self.h;
             if near && others && !self.skin.inside(q) && best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, q));
@@ -332,6 +389,43 @@ impl Domain {
         }
         best.map_or(qs, |(_, q)| q)
     }
+}
+
+/// About half a finger's thickness (Anny's fingers are 16-20 mm across): the paddle grows the
+/// hand's hull by the mitten radius less this, so that it is as thick at the fingertips as the
+/// capsule it replaces, and it holds that capsule (wrist to `hand_end_inner`).
+const FINGER_HALF_THICKNESS_MM: f64 = 9.0;
+
+/// Foot mittens at grids this coarse and coarser (coarse, standard): below, at 3.9 mm, the toes
+/// are kept without (their tips within 5.2 mm of the mesh).
+const FOOT_MITTEN_MIN_GRID_MM: f64 = 6.0;
+
+/// The foot mittens' least radius: at 8 mm, 1.9 h (15 mm) kept the toes only in part and folded
+/// skin shells where the mitten meets the foot's side; 21 mm (2.6 h) keeps every floor.
+const FOOT_MITTEN_MIN_RADIUS_MM: f64 = 21.0;
+
+/// The left hand's paddle mitten: the convex hull of the hand's skin (the vertices beyond the
+/// wrist's plane, within about the hand's length of the wrist) and of the axis of the capsule it
+/// replaces (balls of `FINGER_HALF_THICKNESS_MM` at the wrist and at `hand_end_inner`), grown
+/// by `r`. `None` if that spans no volume.
+fn hand_paddle(skin: &[V3], s: &super::bones::SideJoints, r: f64) -> Option<Paddle> {
+    let along = normalize(sub(s.hand_end, s.wrist));
+    let reach = 1.1 * super::geom::dist(s.hand_end, s.wrist) + 10.0;
+    let mut points: Vec<V3> = skin
+        .iter()
+        .copied()
+        .filter(|&v| {
+            let q = sub(v, s.wrist);
+            super::geom::dot(q, along) > 0.0 && super::geom::norm(q) < reach
+        })
+        .collect();
+    for c in [s.wrist, s.hand_end_inner] {
+        points.extend(
+            super::paddle::sphere_directions(50)
+                .map(|d| add(c, scale(d, FINGER_HALF_THICKNESS_MM))),
+        );
+    }
+    Paddle::around(&points, r)
 }
 
 const FACE_DIRS: [[isize; 3]; 6] = [
@@ -362,15 +456,10 @@ pub fn core(d: &Domain) -> Result<Core, BodyError> {
         for i in 0..=nx {
             let p0 = d.node_pos(i, j, 0);
             let zs = d.skin.z_crossings(p0[0], p0[1]);
-            let mitten_possible = d.mittens.iter().any(|c| {
-                dist_segment(
-                    [p0[0], p0[1], 0.0],
-                    [c.a[0], c.a[1], 0.0],
-                    [c.b[0], c.b[1], 0.0],
-                ) <= c.r + d.h
-            }) || d.fills.iter().any(|e| {
-                (p0[0] - e.c[0]).abs() <= e.a[0] + d.h && (p0[1] - e.c[1]).abs() <= e.a[1] + d.h
-            });
+            let mitten_possible = d.mittens.iter().any(|m| m.near_column(p0[0], p0[1], d.h))
+                || d.fills.iter().any(|e| {
+                    (p0[0] - e.c[0]).abs() <= e.a[0] + d.h && (p0[1] - e.c[1]).abs() <= e.a[1] + d.h
+                });
             if zs.is_empty() && !mitten_possible {
                 continue;
             }

@@ -13,6 +13,7 @@ mod cavity;
 mod geom;
 mod grid;
 mod mesh;
+mod paddle;
 mod pockets;
 mod quality;
 mod source;
