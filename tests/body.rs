@@ -840,6 +840,177 @@ fn the_front_of_the_foot_is_kept_at_the_coarse_level() {
     }
 }
 
+/// The mesh's outer surface (its skin quads, each as two triangles), to tell whether a point is
+/// held by the mesh and how far it is from the surface.
+struct Outer {
+    triangles: Vec<[[f64; 3]; 3]>,
+    /// Points on the quads (5 x 5 bilinear samples each): within about a tenth of a cell of
+    /// them.
+    samples: Vec<[f64; 3]>,
+}
+
+impl Outer {
+    fn of(b: &Body) -> Outer {
+        let pos = positions(b);
+        let (mut triangles, mut samples) = (Vec::new(), Vec::new());
+        for e in b
+            .model
+            .elements
+            .iter()
+            .filter(|e| e.kind == ElementKind::Quad4)
+        {
+            let q: Vec<[f64; 3]> = e.node_ids().iter().map(|id| pos[id]).collect();
+            triangles.push([q[0], q[1], q[2]]);
+            triangles.push([q[0], q[2], q[3]]);
+            for s in 0..5 {
+                for t in 0..5 {
+                    let (u, v) = (s as f64 / 4.0, t as f64 / 4.0);
+                    let w = [(1.0 - u) * (1.0 - v), u * (1.0 - v), u * v, (1.0 - u) * v];
+                    samples.push(std::array::from_fn(|a| {
+                        (0..4).map(|k| w[k] * q[k][a]).sum::<f64>()
+                    }));
+                }
+            }
+        }
+        Outer { triangles, samples }
+    }
+
+    /// Whether `p` lies inside the closed surface (crossings of a slightly tilted ray upward).
+    fn holds(&self, p: [f64; 3]) -> bool {
+        let d = [0.0123, 0.0371, 1.0];
+        let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        let dot = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| a[k] * b[k]).sum::<f64>();
+        let crossings = self
+            .triangles
+            .iter()
+            .filter(|t| {
+                // Moeller-Trumbore.
+                let (e1, e2) = (sub(t[1], t[0]), sub(t[2], t[0]));
+                let h = cross(d, e2);
+                let det = dot(e1, h);
+                if det.abs() < 1e-12 {
+                    return false;
+                }
+                let s = sub(p, t[0]);
+                let u = dot(s, h) / det;
+                let q = cross(s, e1);
+                let v = dot(d, q) / det;
+                u >= 0.0 && v >= 0.0 && u + v <= 1.0 && dot(e2, q) / det > 0.0
+            })
+            .count();
+        crossings % 2 == 1
+    }
+
+    /// How far `p` is from the mesh: 0 inside, else the distance to the surface.
+    fn distance(&self, p: [f64; 3]) -> f64 {
+        if self.holds(p) {
+            return 0.0;
+        }
+        self.samples
+            .iter()
+            .map(|q| (0..3).map(|a| (q[a] - p[a]).powi(2)).sum::<f64>().sqrt())
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// The skin vertices of the fingers and thumbs (beyond the wrist's plane and more than 60 mm from
+/// the rig's wrist) and of the toes (front of the foot, as in the foot test above).
+fn finger_and_toe_vertices(source: &body::Source) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let mut fingers = Vec::new();
+    for side in ["L", "R"] {
+        let wrist = source.heads[&format!("wrist.{side}")];
+        let elbow = source.heads[&format!("lowerarm01.{side}")];
+        let fore: Vec<f64> = (0..3).map(|a| wrist[a] - elbow[a]).collect();
+        fingers.extend(source.skin.vertices.iter().copied().filter(|v| {
+            let q: Vec<f64> = (0..3).map(|a| v[a] - wrist[a]).collect();
+            let along: f64 = (0..3).map(|a| q[a] * fore[a]).sum();
+            let far = q.iter().map(|x| x * x).sum::<f64>() > 60.0 * 60.0;
+            along > 0.0 && far && v[1] * wrist[1] > 0.0 && v[2] > 700.0
+        }));
+    }
+    let toes = source
+        .skin
+        .vertices
+        .iter()
+        .copied()
+        .filter(|v| v[2] < 60.0 && v[0] > 100.0)
+        .collect();
+    (fingers, toes)
+}
+
+/// Issue #4: the thumbs stuck out of the hand's mitten capsule and were lost from the mesh at
+/// every level (the thumb tip 35.9 mm from the mesh at coarse, 49.9 mm at standard); the paddle
+/// mitten holds the whole hand. Every skin vertex of the distal 30 mm of each thumb lies inside
+/// the mesh or within one grid size of its outer surface.
+#[test]
+fn issue_4_the_thumbs_are_meshed_within_a_grid_size() {
+    let b = coarse();
+    let (obj, rig) = common::anny_source();
+    let source = body::load_source(&obj, &rig).expect("source");
+    let outer = Outer::of(b);
+    let h = Level::Coarse.grid_mm();
+    for tip in [[287.4, 387.3, 1016.7], [287.4, -387.3, 1016.7]] {
+        let thumb: Vec<&[f64; 3]> = source
+            .skin
+            .vertices
+            .iter()
+            .filter(|v| (0..3).map(|a| (v[a] - tip[a]).powi(2)).sum::<f64>() < 30.0 * 30.0)
+            .collect();
+        assert!(thumb.len() > 50, "{} thumb vertices", thumb.len());
+        let worst = thumb
+            .iter()
+            .map(|v| outer.distance(**v))
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= h,
+            "a thumb skin vertex near {tip:?} is {worst:.1} mm from the mesh"
+        );
+    }
+}
+
+/// Issue #4, behind the thumb: Anny's fingers are spread, so the little, ring and index
+/// fingertips stuck out of the hand's capsule (up to 42 mm from the mesh), and at the standard
+/// level the toes were lost (41 mm). Every skin vertex of the fingers, the thumbs and the toes
+/// lies inside the mesh (the paddle and foot mittens are meshed) or within one grid size of its
+/// outer surface, at the coarse and the standard level (the coarse toes: two).
+#[test]
+fn issue_4_fingertips_and_toes_are_held_by_the_mesh() {
+    let (obj, rig) = common::anny_source();
+    let source = body::load_source(&obj, &rig).expect("source");
+    let (fingers, toes) = finger_and_toe_vertices(&source);
+    assert!(fingers.len() > 1000, "{} finger vertices", fingers.len());
+    assert!(toes.len() > 100, "{} toe vertices", toes.len());
+    for (b, level) in [(coarse(), Level::Coarse), (standard(), Level::Standard)] {
+        let outer = Outer::of(b);
+        let h = level.grid_mm();
+        for (what, points) in [("finger", &fingers), ("toe", &toes)] {
+            let (worst, at) = points
+                .iter()
+                .map(|&v| (outer.distance(v), v))
+                .fold((0.0, [0.0; 3]), |a, c| if c.0 > a.0 { c } else { a });
+            // At coarse the foot mitten stops 8 mm short of the toe tip (16.9 mm today): two
+            // grid sizes there, as in the foot test above.
+            let allowed = if what == "toe" && level == Level::Coarse {
+                2.0 * h
+            } else {
+                h
+            };
+            assert!(
+                worst <= allowed,
+                "{}: a {what} skin vertex {at:?} is {worst:.1} mm from the mesh",
+                level.name()
+            );
+        }
+    }
+}
+
 /// The fibula once stopped 130 mm above the ankle at the standard level, so the lateral
 /// malleolus sat on the shank (z 224 mm against the medial's 88 mm). It is the lower of the two
 /// and the more lateral.

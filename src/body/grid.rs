@@ -184,16 +184,23 @@ impl Domain {
             // and would be lost: capsules resting on the floor (Z = 0) from the midfoot to the
             // big toe's tip and to the little toe's (the fifth MTP joint plus the big toe's
             // length beyond its MTP joint), and between the two tips, keep the front of the foot
-            // (a foot mitten). Their ends reach the skin's toe tip (`toe_tip` lies
-            // `TOE_TIP_BACK_MM` behind it).
+            // (a foot mitten).
             if h >= FOOT_MITTEN_MIN_GRID_MM {
                 let rf = (1.9 * h).max(FOOT_MITTEN_MIN_RADIUS_MM);
+                // Below 10 mm grids the ends reach the skin's toe tip (`toe_tip` lies
+                // `TOE_TIP_BACK_MM` behind it); at coarse they stop there, as before: reaching
+                // the tip lost the forefoot there (skin 35-54 mm from the mesh).
+                let reach = if h >= 10.0 {
+                    0.0
+                } else {
+                    super::bones::TOE_TIP_BACK_MM
+                };
                 let floor = |p: V3| [p[0], p[1], rf];
                 let a = floor(add(s.ankle, [10.0, 0.0, 0.0]));
                 let toe = sub(s.toe_tip, s.mtp1);
                 let inward = |tip: V3| {
                     let ahead = normalize(sub(tip, a));
-                    add(tip, scale(ahead, super::bones::TOE_TIP_BACK_MM - rf))
+                    add(tip, scale(ahead, reach - rf))
                 };
                 let big = inward(floor(s.toe_tip));
                 let little = inward(floor(add(s.mtp5, toe)));
