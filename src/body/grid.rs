@@ -403,6 +403,9 @@ impl Domain {
 /// capsule it replaces, and it holds that capsule (wrist to `hand_end_inner`).
 const FINGER_HALF_THICKNESS_MM: f64 = 9.0;
 
+/// Skin vertices this far beyond the wrist's plane (along the hand) make the paddle's hull.
+const PADDLE_FROM_WRIST_MM: f64 = 10.0;
+
 /// Foot mittens at grids this coarse and coarser (coarse, standard): below, at 3.9 mm, the toes
 /// are kept without (their tips within 5.2 mm of the mesh).
 const FOOT_MITTEN_MIN_GRID_MM: f64 = 6.0;
@@ -423,7 +426,7 @@ fn hand_paddle(skin: &[V3], s: &super::bones::SideJoints, r: f64) -> Option<Padd
         .copied()
         .filter(|&v| {
             let q = sub(v, s.wrist);
-            super::geom::dot(q, along) > 0.0 && super::geom::norm(q) < reach
+            super::geom::dot(q, along) > PADDLE_FROM_WRIST_MM && super::geom::norm(q) < reach
         })
         .collect();
     for c in [s.wrist, s.hand_end_inner] {
