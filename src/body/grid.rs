@@ -362,8 +362,9 @@ impl Domain {
         let skin_ok = self.mitten_sd(qs) <= 1e-9;
         let mut best = if skin_ok { Some((ds, qs)) } else { None };
         for c in &self.mittens {
-            // A capsule far beyond the skin's closest point belongs to another limb (the foot
-            // mitten for a point at the elbow): not a candidate.
+            // A mitten far beyond the skin's closest point belongs to another limb (the foot
+            // mitten for a point at the elbow): not a candidate (its distance bound says so
+            // before its surface point is sought).
             if -c.sd(p) > ds + 10.0 * self.h {
                 continue;
             }
@@ -414,8 +415,8 @@ const FOOT_MITTEN_MIN_GRID_MM: f64 = 6.0;
 /// skin shells where the mitten meets the foot's side; 21 mm (2.6 h) keeps every floor.
 const FOOT_MITTEN_MIN_RADIUS_MM: f64 = 21.0;
 
-/// The left hand's paddle mitten: the convex hull of the hand's skin (the vertices beyond the
-/// wrist's plane, within about the hand's length of the wrist) and of the axis of the capsule it
+/// The left hand's paddle mitten: the convex hull of the hand's skin (the vertices more than
+/// `PADDLE_FROM_WRIST_MM` beyond the wrist's plane, within about the hand's length of the wrist) and of the axis of the capsule it
 /// replaces (balls of `FINGER_HALF_THICKNESS_MM` at the wrist and at `hand_end_inner`), grown
 /// by `r`. `None` if that spans no volume.
 fn hand_paddle(skin: &[V3], s: &super::bones::SideJoints, r: f64) -> Option<Paddle> {
