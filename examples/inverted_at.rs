@@ -112,9 +112,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         for n in e.node_ids() {
             let i = index[n];
+            let seg = |s: u32| {
+                p.skeleton
+                    .segments
+                    .get(s as usize)
+                    .map_or("?", |g| g.name.as_str())
+            };
             println!(
-                "  node {n} ({}): {:?} -> {:?}",
+                "  node {n} ({}; home {}, {}): {:?} -> {:?}",
                 bone_part[i].map_or("soft", |p| title[&p]),
+                seg(p.prepared.home[i]),
+                p.prepared.region_of[i].map_or("no region".to_string(), |r| format!(
+                    "region {}",
+                    p.prepared
+                        .regions
+                        .get(r as usize)
+                        .map_or("?", |g| g.name.as_str())
+                )),
                 model.nodes[i].pos,
                 pos[i]
             );

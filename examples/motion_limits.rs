@@ -5,7 +5,8 @@
 //! penetration at the refined limit, and at the first angle that fails, what the worst hex touches.
 //! Prints Markdown.
 //!
-//! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--only MOTION]`
+//! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--only MOTION] [--feed]`
+//! (`--feed`: each step starts from the untangled positions of the step before)
 
 use std::collections::{BTreeSet, HashMap};
 
@@ -44,12 +45,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let path = args
         .next()
-        .ok_or("usage: motion_limits BODY.glb [--step DEG] [--only MOTION]")?;
-    let (mut step, mut only) = (10.0_f64, None::<String>);
+        .ok_or("usage: motion_limits BODY.glb [--step DEG] [--only MOTION] [--feed]")?;
+    let (mut step, mut only, mut feed) = (10.0_f64, None::<String>, false);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--step" => step = args.next().ok_or("--step DEG")?.parse()?,
             "--only" => only = Some(args.next().ok_or("--only MOTION")?),
+            "--feed" => feed = true,
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
@@ -138,8 +140,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let posture = Posture::new().with(&m.id, angle(n));
             let mut bad: Option<String> = None;
             p.pose_stepped_each(&posture, Blend::Kriging, n, &options, &mut |k, x| {
-                let mut y = x.to_vec();
+                let mut y = x.clone();
                 untangle_model(&model, &p.bone, &p.prepared.region_of, &mut y, 0.2);
+                if feed {
+                    x.clone_from(&y);
+                }
                 let j = judge(&model, &index, &y);
                 if ok(j) {
                     refined = angle(k);

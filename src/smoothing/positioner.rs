@@ -305,15 +305,16 @@ impl Positioner {
     }
 
     /// As [`Positioner::pose_stepped`], calling `each(k, positions)` after step `k` (1..=steps);
-    /// it stops early when `each` returns false. The positions returned are those of the last
-    /// step made.
+    /// it stops early when `each` returns false. `each` may change the positions: the next step
+    /// starts from them (untangling after every step). The positions returned are those of the
+    /// last step made.
     pub fn pose_stepped_each(
         &self,
         posture: &Posture,
         blend: Blend,
         steps: usize,
         options: &PrepareOptions,
-        each: &mut dyn FnMut(usize, &[[f64; 3]]) -> bool,
+        each: &mut dyn FnMut(usize, &mut Vec<[f64; 3]>) -> bool,
     ) -> Result<Vec<[f64; 3]>, PositionerError> {
         let steps = steps.max(1);
         let at = |k: usize| -> Result<Pose, PositionerError> {
@@ -331,7 +332,7 @@ impl Positioner {
         let mut prev = at(1)?;
         let mut x = Vec::new();
         self.pose_transforms_into(&affines(&prev), blend, &mut x)?;
-        if !each(1, &x) {
+        if !each(1, &mut x) {
             return Ok(x);
         }
         let segments = self.skeleton.segments.len();
@@ -379,7 +380,7 @@ impl Positioner {
                 }
             };
             prev = next;
-            if !each(k, &x) {
+            if !each(k, &mut x) {
                 break;
             }
         }
