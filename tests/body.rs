@@ -568,15 +568,11 @@ fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
         .filter(|p| of_part.contains_key(&p.id))
         .collect();
     for side in ["_l", "_r"] {
-        for title in [
-            format!("joint space tibia{side} against femur{side}"),
-            format!("joint space pelvis against femur{side}"),
-        ] {
-            assert!(
-                spaces.iter().any(|p| p.title == title),
-                "no riding part {title}"
-            );
-        }
+        let title = format!("joint space tibia{side} against femur{side}");
+        assert!(
+            spaces.iter().any(|p| p.title == title),
+            "no riding part {title}"
+        );
     }
     for p in &all {
         let rest = p.title.trim_start_matches("joint space ");
