@@ -148,7 +148,8 @@ pub fn penetrations(
                 .map(|(t, c)| t.iter().map(|p| norm(sub(*p, *c))).fold(0.0, f64::max))
                 .fold(0.0, f64::max);
             for &i in &slave_nodes {
-                let p = x[i];
+                // Positions shorter than the model (not the model's): the node is not checked.
+                let Some(&p) = x.get(i) else { continue };
                 let inside = tet_tree
                     .within_unsorted::<SquaredEuclidean>(&p, reach * reach)
                     .iter()
@@ -321,6 +322,17 @@ mod tests {
         m.nodes[8].pos = [5.0, 5.0, 10.5];
         let r = &penetrations(&m, &sides(), &m.positions(), 1e-6)[0];
         assert_eq!((r.nodes, r.deepest_node), (0, None));
+    }
+
+    #[test]
+    fn too_few_positions_check_what_they_cover_and_never_panic() {
+        let mut m = cubes(0.0);
+        m.nodes[8].pos = [5.0, 5.0, 7.5];
+        let x = m.positions();
+        // The master cube's nodes only: its solids are there, no slave node is.
+        let r = &penetrations(&m, &sides(), &x[..8], 1e-6)[0];
+        assert_eq!(r.nodes, 0);
+        assert_eq!(penetrations(&m, &sides(), &[], 1e-6)[0].nodes, 0);
     }
 
     #[test]
