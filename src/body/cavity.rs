@@ -22,7 +22,7 @@
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use super::binding::Binding;
-use crate::kinematics::{Catalog, PointSpec, RIGID_ATTACHMENTS};
+use crate::kinematics::{Catalog, RIGID_ATTACHMENTS};
 use crate::model::{ElementKind, FeModel, Part, PartKind, PartSet, VerbatimBlock};
 
 /// Joints whose joint spaces ride on one bone and slide on the other (see [`open`]).
@@ -44,21 +44,22 @@ pub struct CavityReport {
     pub split_nodes: usize,
 }
 
+/// The segment a segment moves as one body with: itself, or the parent it is held to with no joint
+/// (the scapulae and clavicles to the trunk, the fibulae to the tibiae), followed to the end.
+fn body(segment: &str) -> String {
+    let mut s = segment.to_owned();
+    while let Some((_, p)) = RIGID_ATTACHMENTS.iter().find(|(c, _)| *c == s) {
+        s = (*p).to_owned();
+    }
+    s
+}
+
 /// Pairs (proximal, distal) of segments that move relative to each other across a synovial joint:
 /// by the joints of one level in `joints/`, a segment and its parent or grandparent (humerus and
 /// radius, ulna and hand), segments held rigidly to a parent (`RIGID_ATTACHMENTS`) counting as
 /// that parent (the humerus against the scapula, the clavicle and the trunk; the femur against the
 /// tibia and the fibula). Leveled joints (the neck) keep their discs continuous.
 pub fn articulating_pairs(catalog: &Catalog) -> BTreeSet<(String, String)> {
-    // Segments held to a parent with no joint (the scapulae and clavicles to the trunk, the
-    // fibulae to the tibiae) move as one body with it.
-    let body = |s: &str| -> String {
-        let mut s = s.to_owned();
-        while let Some((_, p)) = RIGID_ATTACHMENTS.iter().find(|(c, _)| *c == s) {
-            s = (*p).to_owned();
-        }
-        s
-    };
     let mut parent: BTreeMap<String, String> = BTreeMap::new();
     let mut names: BTreeSet<String> = RIGID_ATTACHMENTS
         .iter()
@@ -102,34 +103,13 @@ pub fn pair_centres(
     landmarks: &BTreeMap<String, [f64; 3]>,
     pairs: &BTreeSet<(String, String)>,
 ) -> BTreeMap<(String, String), (String, [f64; 3])> {
-    let body = |s: &str| -> String {
-        let mut s = s.to_owned();
-        while let Some((_, p)) = RIGID_ATTACHMENTS.iter().find(|(c, _)| *c == s) {
-            s = (*p).to_owned();
-        }
-        s
-    };
-    let at = |spec: &PointSpec| -> Option<[f64; 3]> {
-        let names: Vec<&String> = match spec {
-            PointSpec::Landmark(n) => vec![n],
-            PointSpec::Mid { mid } => mid.iter().collect(),
-        };
-        let mut c = [0.0; 3];
-        for n in &names {
-            let q = landmarks.get(*n)?;
-            for a in 0..3 {
-                c[a] += q[a] / names.len() as f64;
-            }
-        }
-        (!names.is_empty()).then_some(c)
-    };
     // (upper body, lower body) -> (joint, centre), and each body's parent body.
     let mut joint_at: BTreeMap<(String, String), (String, [f64; 3])> = BTreeMap::new();
     let mut parent: BTreeMap<String, String> = BTreeMap::new();
     for j in catalog.joints.iter().filter(|j| j.levels.is_none()) {
         if let (Some(p), Some(d), Some(r)) = (&j.proximal, &j.distal, &j.region) {
             parent.insert(body(d), body(p));
-            if let Some(c) = at(&r.centre) {
+            if let Ok(c) = r.centre.position(landmarks) {
                 joint_at.insert((body(p), body(d)), (j.joint.clone(), c));
             }
         }

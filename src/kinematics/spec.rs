@@ -7,7 +7,7 @@
 //! becomes M u under the name swap, hence the reversal; a cross product of two reversed directions is
 //! already -M (u x v) and stays as it is.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
@@ -282,6 +282,20 @@ impl PointSpec {
             PointSpec::Landmark(n) => vec![n.as_str()],
             PointSpec::Mid { mid } => mid.iter().map(String::as_str).collect(),
         }
+    }
+
+    /// The point's position from landmark positions (a landmark, or the mean of `mid`); `Err` names
+    /// the first landmark `landmarks` lacks.
+    pub fn position(&self, landmarks: &BTreeMap<String, [f64; 3]>) -> Result<[f64; 3], &str> {
+        let names = self.landmarks();
+        let mut c = [0.0; 3];
+        for n in &names {
+            let q = landmarks.get(*n).ok_or(*n)?;
+            for a in 0..3 {
+                c[a] += q[a] / names.len() as f64;
+            }
+        }
+        Ok(c)
     }
 }
 

@@ -65,23 +65,11 @@ fn point(
     landmarks: &BTreeMap<String, [f64; 3]>,
     joint: &str,
 ) -> Result<[f64; 3], PositionerError> {
-    let names: Vec<&String> = match p {
-        PointSpec::Landmark(n) => vec![n],
-        PointSpec::Mid { mid } => mid.iter().collect(),
-    };
-    let mut c = [0.0; 3];
-    for n in &names {
-        let q = landmarks
-            .get(*n)
-            .ok_or_else(|| PositionerError::MissingLandmark {
-                joint: joint.to_string(),
-                landmark: (*n).clone(),
-            })?;
-        for a in 0..3 {
-            c[a] += q[a] / names.len() as f64;
-        }
-    }
-    Ok(c)
+    p.position(landmarks)
+        .map_err(|landmark| PositionerError::MissingLandmark {
+            joint: joint.to_string(),
+            landmark: landmark.to_string(),
+        })
 }
 
 /// The segment (index into the skeleton's segments) of every bone node, and the bound segments
