@@ -2,7 +2,9 @@
 //! grouped by what their nodes are (which bone part, or soft tissue), with one element id each.
 //!
 //! `cargo run --release --example inverted_at -- BODY.glb knee_r.flexion=60 [MOTION=DEG ...]
-//!  [--stepped DEG] [--untangle] [--rotation-aware] [--show ELEMENT]`
+//!  [--stepped DEG] [--untangle] [--rotation-aware] [--below SJ] [--show ELEMENT]`
+//!
+//! `--below SJ` lists the hexes at scaled Jacobian SJ or less instead of the inverted ones (0).
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -19,10 +21,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .ok_or("usage: inverted_at BODY.glb MOTION=DEG ...")?;
     let (mut posture, mut stepped, mut untangle, mut blend, mut show) =
         (Posture::new(), None, false, Blend::Kriging, None);
+    let mut below = 0.0;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--stepped" => stepped = Some(args.next().ok_or("--stepped DEG")?.parse::<f64>()?),
             "--untangle" => untangle = true,
+            "--below" => below = args.next().ok_or("--below SJ")?.parse::<f64>()?,
             "--rotation-aware" => blend = Blend::RotationAware,
             "--show" => show = Some(args.next().ok_or("--show ELEMENT")?.parse::<u64>()?),
             _ => {
@@ -66,6 +70,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             bone_part[index[id]] = Some(e.part);
         }
     }
+    // Nodes of shells (the skin), which the untangling keeps in place.
+    let mut skin = vec![false; model.nodes.len()];
+    for e in model.elements.iter().filter(|e| e.kind.is_shell()) {
+        for id in e.node_ids() {
+            skin[index[id]] = true;
+        }
+    }
     let corners = |e: &repose::model::Element| -> Vec<[f64; 3]> {
         e.node_ids().iter().map(|id| pos[index[id]]).collect()
     };
@@ -78,7 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     {
         let sj = element_quality(e.kind, &corners(e))?.scaled_jacobian;
         min_sj = min_sj.min(sj);
-        if sj > 0.0 {
+        if sj > below {
             continue;
         }
         let mut sig: BTreeMap<&str, usize> = BTreeMap::new();
@@ -93,7 +104,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .push(e.id);
     }
     let total: usize = groups.values().map(Vec::len).sum();
-    println!("{total} inverted hexes in {steps} step(s); min scaled Jacobian {min_sj:.3}");
+    println!("{total} hexes at scaled Jacobian {below} or less in {steps} step(s); min scaled Jacobian {min_sj:.3}");
     let mut rows: Vec<(&String, &Vec<u64>)> = groups.iter().collect();
     rows.sort_by_key(|(_, ids)| std::cmp::Reverse(ids.len()));
     for (k, ids) in rows {
@@ -120,7 +131,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             };
             println!(
                 "  node {n} ({}; home {}, {}): {:?} -> {:?}",
-                bone_part[i].map_or("soft", |p| title[&p]),
+                bone_part[i].map_or(if skin[i] { "skin" } else { "soft" }, |p| title[&p]),
                 seg(p.prepared.home[i]),
                 p.prepared.region_of[i].map_or("no region".to_string(), |r| format!(
                     "region {}",

@@ -547,6 +547,99 @@ fn joint_spaces_touch_one_bone_of_each_articulating_pair() {
     }
 }
 
+/// The knees' linings: the flesh on the femoral condyles that the riding joint space reaches in
+/// the knee's range is its own part, each hex with a node cut from the femur (a copy on a femur
+/// node), belonging to no segment and sliding on the femur by a contact; behind the condyles
+/// (where the plateau goes in flexion) no other flesh is held to the femur.
+#[test]
+fn the_knees_linings_are_cut_from_the_femur_where_the_plateau_slides() {
+    let b = coarse();
+    let kind: HashMap<u64, PartKind> = b.model.parts.iter().map(|p| (p.id, p.kind)).collect();
+    let (_, of_part) = segments(b);
+    let pos = positions(b);
+    let mut bone_of: HashMap<u64, &str> = HashMap::new();
+    for e in &b.model.elements {
+        if kind[&e.part] == PartKind::Bone {
+            for n in e.node_ids() {
+                bone_of.insert(*n, of_part[&e.part].as_str());
+            }
+        }
+    }
+    let binding =
+        repose::anatomy::Binding::from_value(&b.binding.to_json()).expect("binding reads back");
+    let landmarks = binding.landmarks_on(&b.model).expect("landmarks");
+    for side in ["_l", "_r"] {
+        let title = format!("joint space lining femur{side} under tibia{side}");
+        let lining = b
+            .model
+            .parts
+            .iter()
+            .find(|p| p.title == title)
+            .unwrap_or_else(|| panic!("no part {title}"));
+        assert_eq!(lining.kind, PartKind::Flesh);
+        assert!(
+            !of_part.contains_key(&lining.id),
+            "{title} belongs to a segment"
+        );
+        let set = b
+            .model
+            .part_sets
+            .iter()
+            .find(|s| s.id == 1000 + lining.id)
+            .expect("part set");
+        assert!(!set.parts.is_empty());
+        assert!(set
+            .parts
+            .iter()
+            .all(|q| of_part[q] == format!("femur{side}") && kind[q] == PartKind::Bone));
+        let femur = format!("femur{side}");
+        let femur_places: HashSet<[u64; 3]> = bone_of
+            .iter()
+            .filter(|(_, s)| **s == femur)
+            .map(|(n, _)| pos[n].map(f64::to_bits))
+            .collect();
+        let mut hexes = 0;
+        for e in b.model.elements.iter().filter(|e| e.part == lining.id) {
+            hexes += 1;
+            assert!(
+                e.node_ids().iter().any(|n| !bone_of.contains_key(n)
+                    && femur_places.contains(&pos[n].map(f64::to_bits))),
+                "lining hex {} has no node cut from the femur",
+                e.id
+            );
+        }
+        assert!(hexes > 0, "{title}: no hexes");
+        // Behind the condyles: femur nodes behind the flexion axis (through the epicondyles) and
+        // below the top of the epicondyles' level by a condyle's radius, within 30 mm of the axis.
+        let (lat, med) = (
+            landmarks[&format!("femur_lateral_epicondyle{side}")],
+            landmarks[&format!("femur_medial_epicondyle{side}")],
+        );
+        let mid = [0, 1, 2].map(|a| (lat[a] + med[a]) / 2.0);
+        let (lo, hi) = (lat[1].min(med[1]), lat[1].max(med[1]));
+        for e in b
+            .model
+            .elements
+            .iter()
+            .filter(|e| kind[&e.part] == PartKind::Flesh && e.part != lining.id)
+        {
+            for n in e.node_ids() {
+                if bone_of.get(n) != Some(&femur.as_str()) {
+                    continue;
+                }
+                let p = pos[n];
+                let r = ((p[0] - mid[0]).powi(2) + (p[2] - mid[2]).powi(2)).sqrt();
+                let behind = p[0] < mid[0] - 1.0 && p[2] < mid[2] + 1.0;
+                assert!(
+                    !(behind && r < 30.0 && p[1] > lo && p[1] < hi),
+                    "flesh hex {} is held to femur node {n} at {p:?} behind the condyles",
+                    e.id
+                );
+            }
+        }
+    }
+}
+
 /// The knees' joint spaces ride on one bone of their pair, the one away from the joint's centre (the
 /// tibial plateau: they slide on the femoral condyles), as a part of that bone's segment, and share
 /// no node with bone or tissue of another segment. The other joint spaces (the hips' among them)
@@ -574,7 +667,10 @@ fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
             "no riding part {title}"
         );
     }
-    for p in &all {
+    for p in all
+        .iter()
+        .filter(|p| !p.title.starts_with("joint space lining "))
+    {
         let rest = p.title.trim_start_matches("joint space ");
         let (own, other) = rest.split_once(" against ").expect("title");
         assert_ne!(own, other);
@@ -1260,45 +1356,73 @@ mod on_the_reference_body {
     }
 
     /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
-    /// forward kinematics puts them, and at 90 deg of knee flexion the soft tissue inverts far
-    /// fewer hexes than in one step; untangling then removes more, moving only soft tissue.
+    /// forward kinematics puts them, and at 100 deg of knee flexion (the goal) the soft
+    /// tissue inverts far fewer hexes than in one step; untangling then leaves no hex below a
+    /// scaled Jacobian of 0.2, moving only soft tissue of the regions, the skin in its own plane.
     #[test]
-    fn stepped_posing_and_untangling_at_a_large_knee_angle() {
+    fn stepped_posing_and_untangling_reach_100_deg_of_knee_flexion() {
         let b = standard();
         let (catalog, binding, _) = setup();
         let options = PrepareOptions::default();
         let p = Positioner::prepare(&catalog, &b.model, &binding, &options).expect("prepares");
-        let posture = Posture::new().with("knee_r.flexion", 90.0);
+        let posture = Posture::new().with("knee_r.flexion", 100.0);
         let one = p.pose(&posture).expect("poses");
         assert_eq!(
             p.pose_stepped(&posture, Blend::Kriging, 1, &options)
                 .expect("poses"),
             one
         );
-        assert_eq!(repose::smoothing::steps_for(&posture, 10.0), 9);
+        assert_eq!(repose::smoothing::steps_for(&posture, 10.0), 10);
         let mut stepped = p
-            .pose_stepped(&posture, Blend::Kriging, 9, &options)
+            .pose_stepped(&posture, Blend::Kriging, 10, &options)
             .expect("poses");
-        assert_bones_rigid(&binding, &p, &posture, &stepped, " after 9 steps");
+        assert_bones_rigid(&binding, &p, &posture, &stepped, " after 10 steps");
         let (n_one, n_stepped) = (inverted(&b.model, &one), inverted(&b.model, &stepped));
         assert!(
             n_stepped * 2 < n_one,
-            "inverted: {n_one} in one step, {n_stepped} in nine"
+            "inverted: {n_one} in one step, {n_stepped} in ten"
         );
         let before = stepped.clone();
         let r = untangle_model(&b.model, &p.bone, &p.prepared.region_of, &mut stepped, 0.2);
         assert_eq!(r.inverted_before, n_stepped);
-        let n_untangled = inverted(&b.model, &stepped);
-        assert_eq!(r.inverted_after, n_untangled);
-        assert!(n_untangled * 2 < n_stepped, "{r:?}");
+        assert_eq!((r.inverted_after, r.below_after), (0, 0), "{r:?}");
+        let index: HashMap<u64, usize> = b
+            .model
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.id, i))
+            .collect();
+        let worst = b
+            .model
+            .elements
+            .iter()
+            .filter(|e| e.kind == ElementKind::Hex8)
+            .map(|e| {
+                let c: Vec<[f64; 3]> = e.node_ids().iter().map(|id| stepped[index[id]]).collect();
+                repose::quality::element_quality(e.kind, &c)
+                    .expect("hex")
+                    .scaled_jacobian
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+        let mut skin = vec![false; b.model.nodes.len()];
+        for e in b.model.elements.iter().filter(|e| e.kind.is_shell()) {
+            for id in e.node_ids() {
+                skin[index[id]] = true;
+            }
+        }
+        let mut skin_moved = 0;
         for (i, (a, z)) in before.iter().zip(&stepped).enumerate() {
             if a != z {
                 assert!(
                     p.bone[i].is_none() && p.prepared.region_of[i].is_some(),
                     "node {i} moved"
                 );
+                skin_moved += usize::from(skin[i]);
             }
         }
+        assert!(skin_moved > 0, "no skin node slid");
     }
 
     #[test]

@@ -10,7 +10,14 @@
 //!
 //! At the knees ([`RIDING_JOINTS`]) the joint space rides on the tibial plateau: it joins the
 //! tibia's segment (rigid tissue) and is cut from every other segment's tissue, so it slides on the
-//! femoral condyles. Elsewhere it keeps the bone it shares more nodes with and
+//! femoral condyles. Where it will slide within the joint's normal range (the joint space's nodes
+//! turned about each motion's axis through its range, every 5 deg, passing within a cell of a
+//! node of the femur), the flesh held to the femur is cut from it as well: the lining (the
+//! posterior condyles and the sides of the condyles, which the plateau reaches in flexion), a part
+//! of its own that slides on the femur. Without it the riding joint space runs into flesh held
+//! to the bone it slides on, and no placing of the soft nodes can keep that flesh's hexes whole
+//! (the first inverted hex of the knee: 70 deg without the lining, none to 110 deg with it, stepped
+//! and untangled at the standard level). Elsewhere it keeps the bone it shares more nodes with and
 //! its copies are soft tissue, which the kriging moves with the other bone and the untangling after
 //! a pose may move (riding there measured worse: docs/reference-body.md, "Joint spaces").
 //!
@@ -20,6 +27,8 @@
 //! fibula with the tibia). The neck's discs stay continuous.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use super::binding::Binding;
 use crate::kinematics::{Catalog, RIGID_ATTACHMENTS};
@@ -137,6 +146,7 @@ pub fn open(
     binding: &Binding,
     catalog: &Catalog,
     landmarks: &BTreeMap<String, [f64; 3]>,
+    h: f64,
 ) -> CavityReport {
     let pairs = articulating_pairs(catalog);
     let centres = pair_centres(catalog, landmarks, &pairs);
@@ -196,6 +206,8 @@ pub fn open(
     // Joint-space hexes of riding pairs and the segment each rides on; the riding parts.
     let mut cut: Vec<(usize, &str)> = Vec::new();
     let mut riding_parts: BTreeSet<u64> = BTreeSet::new();
+    // The nodes (original indices) of each riding part.
+    let mut riding_nodes: BTreeMap<u64, BTreeSet<usize>> = BTreeMap::new();
     for e in 0..model.elements.len() {
         let el = &model.elements[e];
         if el.kind != ElementKind::Hex8 || kind.get(&el.part) != Some(&PartKind::Flesh) {
@@ -264,6 +276,10 @@ pub fn open(
         *hexes_of.entry(part).or_default() += 1;
         if riding {
             cut.push((e, own));
+            riding_nodes
+                .entry(part)
+                .or_default()
+                .extend(ns.iter().copied());
         }
     }
     // The soft nodes a joint space shares with tissue of another segment (the flesh on the bone
@@ -303,6 +319,71 @@ pub fn open(
                 });
                 model.elements[e].nodes[slot] = id;
             }
+        }
+    }
+    // The lining: where a riding joint space will slide over the other bone within the joint's
+    // range of motion, the flesh on that bone is cut from it too (its own part, which slides on the
+    // bone), or the joint space would run into tissue held to the bone it slides on.
+    let mut linings: Vec<(u64, String, String)> = Vec::new();
+    for ((upper, lower), &on_upper) in &ride {
+        let (own, slid) = if on_upper {
+            (upper.as_str(), lower.as_str())
+        } else {
+            (lower.as_str(), upper.as_str())
+        };
+        let Some(&space) = space_parts.get(&(own.to_owned(), slid.to_owned())) else {
+            continue;
+        };
+        let Some((joint, _)) = centres.get(&(upper.clone(), lower.clone())) else {
+            continue;
+        };
+        let rest: Vec<[f64; 3]> = riding_nodes
+            .get(&space)
+            .into_iter()
+            .flatten()
+            .map(|&i| model.nodes[i].pos)
+            .collect();
+        let swept = sweep(catalog, landmarks, joint, own, &rest);
+        if swept.is_empty() {
+            continue;
+        }
+        let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&swept);
+        let reach2 = (LINING_REACH * h).powi(2);
+        let lining = FIRST_JOINT_SPACE_PART + (space_parts.len() + linings.len()) as u64;
+        let mut hexes = 0;
+        for e in 0..model.elements.len() {
+            let el = &model.elements[e];
+            if el.kind != ElementKind::Hex8 || kind.get(&el.part) != Some(&PartKind::Flesh) {
+                continue;
+            }
+            let mut any = false;
+            for slot in 0..model.elements[e].nodes.len() {
+                let Some(&i) = index.get(&model.elements[e].nodes[slot]) else {
+                    continue;
+                };
+                if bone_of[i] != Some(slid) {
+                    continue;
+                }
+                let q = model.nodes[i].pos;
+                if tree.nearest_one::<SquaredEuclidean>(&q).distance > reach2 {
+                    continue;
+                }
+                let id = *copies.entry((i, LINING)).or_insert_with(|| {
+                    next_id += 1;
+                    next_id - 1
+                });
+                model.elements[e].nodes[slot] = id;
+                any = true;
+            }
+            if any {
+                model.elements[e].part = lining;
+                hexes += 1;
+            }
+        }
+        if hexes > 0 {
+            hexes_of.insert(lining, hexes);
+            facing.entry(lining).or_default().insert(slid.to_owned());
+            linings.push((lining, slid.to_owned(), own.to_owned()));
         }
     }
     report.split_nodes = copies.len();
@@ -352,7 +433,110 @@ pub fn open(
             report.rides_on.push((id, own));
         }
     }
+    for (id, slid, facing_bone) in linings {
+        let title = format!("joint space lining {slid} under {facing_bone}");
+        model.parts.push(Part {
+            id,
+            title: title.clone(),
+            kind: PartKind::Flesh,
+            section: flesh_section,
+            material: flesh_material,
+            ..Part::default()
+        });
+        let bones: Vec<u64> = binding
+            .segments
+            .get(&slid)
+            .into_iter()
+            .flat_map(|g| g.parts.iter().copied())
+            .filter(|p| kind.get(p) == Some(&PartKind::Bone))
+            .collect();
+        let set = CONTACT_SET_BASE + id;
+        model.part_sets.push(PartSet {
+            id: set,
+            title: Some(format!("bones under {title}")),
+            attributes: [0.0; 4],
+            parts: bones,
+        });
+        model.verbatim.push(contact_block(id, set, &title));
+        report
+            .parts
+            .push((title, hexes_of.get(&id).copied().unwrap_or(0)));
+    }
     report
+}
+
+/// How close (in grid cells) a riding joint space must pass to a node of the bone it slides on,
+/// somewhere in the joint's range, for the flesh on that node to become lining. Half a cell left
+/// the flesh on the sides of the condyles, near the axis, held to the femur: at 100 deg of knee
+/// flexion one hex inverted there (standard level, stepped and untangled); one cell and one and a
+/// half gave none.
+const LINING_REACH: f64 = 1.0;
+/// The key of lining copies (no segment is called so).
+const LINING: &str = "(lining)";
+/// The step of the sweep through a joint's range, degrees.
+const SWEEP_STEP_DEG: f64 = 5.0;
+
+/// Where the nodes `rest` of a joint space riding on segment `own` pass relative to the other
+/// bone of `joint`, over the normal range of each of its motions whose axis is the line through
+/// two landmark points or a landmark point and a direction between two: every
+/// [`SWEEP_STEP_DEG`] and at the ends. Motions about other axes are not swept.
+fn sweep(
+    catalog: &Catalog,
+    landmarks: &BTreeMap<String, [f64; 3]>,
+    joint: &str,
+    own: &str,
+    rest: &[[f64; 3]],
+) -> Vec<[f64; 3]> {
+    use crate::kinematics::DirectionSpec;
+    use nalgebra::{Point3, Unit, UnitQuaternion, Vector3};
+    let Some(j) = catalog.joints.iter().find(|j| j.joint == joint) else {
+        return Vec::new();
+    };
+    // The motions turn the distal bone relative to the proximal one.
+    let sign = if j.distal.as_deref().map(body).as_deref() == Some(&body(own)) {
+        1.0
+    } else {
+        -1.0
+    };
+    let mut out = Vec::new();
+    for m in &j.motions {
+        let (Some(a), Some(range)) = (&m.axis, &m.range_deg) else {
+            continue;
+        };
+        let line = match (&a.through, &a.point, &a.direction) {
+            (Some([p, q]), _, _) => p
+                .position(landmarks)
+                .ok()
+                .zip(q.position(landmarks).ok())
+                .map(|(p, q)| (p, [q[0] - p[0], q[1] - p[1], q[2] - p[2]])),
+            (None, Some(p), Some(DirectionSpec::Points { from, to })) => p
+                .position(landmarks)
+                .ok()
+                .zip(
+                    from.position(landmarks)
+                        .ok()
+                        .zip(to.position(landmarks).ok()),
+                )
+                .map(|(p, (f, t))| (p, [t[0] - f[0], t[1] - f[1], t[2] - f[2]])),
+            _ => None,
+        };
+        let Some((p, d)) = line else { continue };
+        let Some(u) = Unit::try_new(Vector3::from(d), 1e-9) else {
+            continue;
+        };
+        let p = Point3::from(p);
+        let (lo, hi) = (-range.negative, range.positive);
+        let n = ((hi - lo) / SWEEP_STEP_DEG).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let angle = (lo + (hi - lo) * k as f64 / n as f64).to_radians() * sign;
+            let r = UnitQuaternion::from_axis_angle(&u, angle);
+            for q in rest {
+                let x = p + r * (Point3::from(*q) - p);
+                out.push([x.x, x.y, x.z]);
+            }
+        }
+    }
+    out
 }
 
 /// A sliding contact between a joint-space part (slave) and the bone parts it lies on (a part set).

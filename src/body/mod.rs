@@ -117,7 +117,7 @@ pub fn build_from(source: &Source, h: f64) -> Result<Body, BodyError> {
     let landmarks = crate::anatomy::Binding::from_value(&binding.to_json())
         .and_then(|b| b.landmarks_on(&model))
         .map_err(|e| BodyError::Joints(e.to_string()))?;
-    let cavities = cavity::open(&mut model, &binding, &catalog, &landmarks);
+    let cavities = cavity::open(&mut model, &binding, &catalog, &landmarks, h);
     // A joint space is its bone's cartilage cap: it moves rigidly with that bone and slides on
     // the other (its contact).
     for (part, segment) in &cavities.rides_on {

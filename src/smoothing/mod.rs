@@ -21,4 +21,4 @@ pub use prepare::{
 };
 pub use rotational::{pose_rotation_aware, RegionFrame};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};
-pub use untangle::{untangle, untangle_model, UntangleReport};
+pub use untangle::{untangle, untangle_model, untangle_sliding, UntangleReport};

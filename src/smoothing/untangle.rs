@@ -45,6 +45,7 @@ pub fn untangle_model(
         .map(|(i, n)| (n.id, i as u32))
         .collect();
     let mut shell = vec![false; model.nodes.len()];
+    let mut shells: Vec<Vec<u32>> = Vec::new();
     let mut hexes = Vec::new();
     for e in &model.elements {
         let ids = e.node_ids();
@@ -62,9 +63,10 @@ pub fn untangle_model(
                 }
             }
             ElementKind::Quad4 | ElementKind::Tri3 => {
-                for v in nodes {
+                for &v in &nodes {
                     shell[v as usize] = true;
                 }
+                shells.push(nodes);
             }
             _ => {}
         }
@@ -73,10 +75,43 @@ pub fn untangle_model(
         .map(|i| {
             bone.get(i).is_some_and(Option::is_none)
                 && region_of.get(i).is_some_and(Option::is_some)
-                && !shell[i]
         })
         .collect();
-    untangle(x, &hexes, &movable, target, 200)
+    // The skin's nodes slide in its tangent plane (the area-weighted normal of their shells where
+    // they are posed), so the surface keeps its place to second order.
+    let mut normal = vec![[0.0; 3]; model.nodes.len()];
+    for f in &shells {
+        let p: Vec<[f64; 3]> = f.iter().map(|&v| x[v as usize]).collect();
+        // Twice the area vector of the polygon (Newell's formula).
+        let mut a = [0.0; 3];
+        for k in 0..p.len() {
+            let (u, w) = (p[k], p[(k + 1) % p.len()]);
+            a[0] += (u[1] - w[1]) * (u[2] + w[2]);
+            a[1] += (u[2] - w[2]) * (u[0] + w[0]);
+            a[2] += (u[0] - w[0]) * (u[1] + w[1]);
+        }
+        for &v in f {
+            for c in 0..3 {
+                normal[v as usize][c] += a[c];
+            }
+        }
+    }
+    let slide: Vec<Option<[f64; 3]>> = (0..model.nodes.len())
+        .map(|i| {
+            if !shell[i] {
+                return None;
+            }
+            let n = normal[i];
+            let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            // A skin node with no usable normal does not move.
+            Some(if l > 0.0 && l.is_finite() {
+                n.map(|c| c / l)
+            } else {
+                [f64::NAN; 3]
+            })
+        })
+        .collect();
+    untangle_sliding(x, &hexes, &movable, &slide, target, 200)
 }
 
 /// Hex faces by local nodes, in the order the groups are tried (the model's faces of
@@ -96,6 +131,8 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 struct Mesh<'a> {
     hexes: &'a [[u32; 8]],
+    /// Per node: the unit normal of the plane it slides in, if it slides.
+    slide: &'a [Option<[f64; 3]>],
     node_hexes: Vec<Vec<u32>>,
     /// Per node: the shortest allowed length of its edges.
     min_edge: Vec<f64>,
@@ -168,6 +205,14 @@ impl Mesh<'_> {
         let mut tries = 0;
         let place = |x: &mut [[f64; 3]], o: [f64; 3]| {
             for (k, &v) in group.iter().enumerate() {
+                let o = match self.slide.get(v).copied().flatten() {
+                    Some(n) if n[0].is_nan() => [0.0; 3],
+                    Some(n) => {
+                        let d = o[0] * n[0] + o[1] * n[1] + o[2] * n[2];
+                        [o[0] - d * n[0], o[1] - d * n[1], o[2] - d * n[2]]
+                    }
+                    None => o,
+                };
                 x[v] = [base[k][0] + o[0], base[k][1] + o[1], base[k][2] + o[2]];
             }
         };
@@ -208,6 +253,19 @@ pub fn untangle(
     x: &mut [[f64; 3]],
     hexes: &[[u32; 8]],
     movable: &[bool],
+    target: f64,
+    max_sweeps: usize,
+) -> UntangleReport {
+    untangle_sliding(x, hexes, movable, &[], target, max_sweeps)
+}
+
+/// As [`untangle`], where a movable node `v` with `slide[v]` a unit normal moves only in the plane
+/// through it normal to that (a node of the skin slides on the skin); a normal of NaN holds it.
+pub fn untangle_sliding(
+    x: &mut [[f64; 3]],
+    hexes: &[[u32; 8]],
+    movable: &[bool],
+    slide: &[Option<[f64; 3]>],
     target: f64,
     max_sweeps: usize,
 ) -> UntangleReport {
@@ -252,6 +310,7 @@ pub fn untangle(
     }
     let mesh = Mesh {
         hexes,
+        slide,
         node_hexes,
         min_edge,
     };
@@ -405,6 +464,23 @@ mod tests {
                 assert_eq!(*p, want, "node {i}");
             }
         }
+    }
+
+    #[test]
+    fn a_sliding_node_moves_only_in_its_plane() {
+        let (mut x, hexes, movable) = block();
+        x[21] = [2.4, 2.3, 2.2];
+        // Node 21 slides in the plane normal to z; node 22 is held (a NaN normal).
+        let mut slide = vec![None; x.len()];
+        slide[21] = Some([0.0, 0.0, 1.0]);
+        slide[22] = Some([f64::NAN; 3]);
+        let r = untangle_sliding(&mut x, &hexes, &movable, &slide, 0.2, 20);
+        assert!(
+            r.inverted_before > 0 && r.inverted_after < r.inverted_before,
+            "{r:?}"
+        );
+        assert_eq!(x[21][2], 2.2);
+        assert_eq!(x[22], [2.0, 1.0, 1.0]);
     }
 
     #[test]
