@@ -12,7 +12,7 @@ use repose::anatomy::Binding;
 use repose::kinematics::{Catalog, Posture};
 use repose::model::{ElementKind, PartKind};
 use repose::quality::element_quality;
-use repose::smoothing::{steps_for, untangle_model, Blend, Positioner, PrepareOptions};
+use repose::smoothing::{refine_positions, steps_for, Blend, Positioner, PrepareOptions};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -44,8 +44,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let steps = stepped.map_or(1, |d| steps_for(&posture, d));
     let mut pos = p.pose_stepped(&posture, blend, steps, &options)?;
     if untangle {
-        let r = untangle_model(&model, &p.bone, &p.prepared.region_of, &mut pos, 0.2);
-        println!("untangled: {r:?}");
+        let r = refine_positions(&model, &p.bone, &p.prepared.region_of, &mut pos, 0.2);
+        println!("refined: {r:?}");
+        let contacts = repose::io::keyword::contact_sides(&model);
+        for q in repose::quality::penetrations(&model, &contacts, &pos, 2e-3) {
+            if q.nodes > 0 {
+                println!(
+                    "  penetration {}: {} nodes, deepest {:.2} mm",
+                    q.title, q.nodes, q.deepest_mm
+                );
+            }
+        }
     }
     let index: HashMap<u64, usize> = model
         .nodes

@@ -14,7 +14,7 @@ use repose::anatomy::Binding;
 use repose::kinematics::{Catalog, Posture};
 use repose::model::{ElementKind, FeModel, PartKind};
 use repose::quality::element_quality;
-use repose::smoothing::{untangle_model, Blend, Positioner, PrepareOptions};
+use repose::smoothing::{refine_positions, Blend, Positioner, PrepareOptions};
 
 /// Inverted elements, the worst hex scaled Jacobian and that hex's index.
 fn judge(model: &FeModel, index: &HashMap<u64, usize>, x: &[[f64; 3]]) -> (usize, f64, usize) {
@@ -141,7 +141,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut bad: Option<String> = None;
             p.pose_stepped_each(&posture, Blend::Kriging, n, &options, &mut |k, x| {
                 let mut y = x.clone();
-                untangle_model(&model, &p.bone, &p.prepared.region_of, &mut y, 0.2);
+                refine_positions(&model, &p.bone, &p.prepared.region_of, &mut y, 0.2);
                 if feed {
                     x.clone_from(&y);
                 }

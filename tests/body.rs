@@ -1235,7 +1235,7 @@ mod on_the_reference_body {
     use super::*;
     use repose::anatomy::Binding;
     use repose::kinematics::{apply_rigid, read_back, Catalog, Posture, Skeleton};
-    use repose::smoothing::{untangle_model, Blend, Positioner, PrepareOptions};
+    use repose::smoothing::{refine_positions, Blend, Positioner, PrepareOptions};
 
     fn setup() -> (Catalog, Binding, Skeleton) {
         let b = standard();
@@ -1357,8 +1357,9 @@ mod on_the_reference_body {
 
     /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
     /// forward kinematics puts them, and at 100 deg of knee flexion (the goal) the soft
-    /// tissue inverts far fewer hexes than in one step; untangling then leaves no hex below a
-    /// scaled Jacobian of 0.2, moving only soft tissue of the regions, the skin in its own plane.
+    /// tissue inverts far fewer hexes than in one step; the refinement then moves the lining out of
+    /// the femur and leaves no hex below a scaled Jacobian of 0.2, moving only soft tissue of the
+    /// regions, the skin in its own plane.
     #[test]
     fn stepped_posing_and_untangling_reach_100_deg_of_knee_flexion() {
         let b = standard();
@@ -1383,9 +1384,20 @@ mod on_the_reference_body {
             "inverted: {n_one} in one step, {n_stepped} in ten"
         );
         let before = stepped.clone();
-        let r = untangle_model(&b.model, &p.bone, &p.prepared.region_of, &mut stepped, 0.2);
-        assert_eq!(r.inverted_before, n_stepped);
+        let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut stepped, 0.2);
+        let r = &q.untangle;
+        assert!(q.pushed_out > 0, "{q:?}");
         assert_eq!((r.inverted_after, r.below_after), (0, 0), "{r:?}");
+        // No soft tissue is left inside a bone it slides on; the tibia's joint space, rigid with the
+        // tibia, sinks less than 2 mm into the condyles (which are not exactly round).
+        let contacts = repose::io::keyword::contact_sides(&b.model);
+        for c in repose::quality::penetrations(&b.model, &contacts, &stepped, 2e-3) {
+            if c.title.starts_with("joint space tibia_r") {
+                assert!(c.deepest_mm < 2.0, "{c:?}");
+            } else {
+                assert_eq!(c.nodes, 0, "{c:?}");
+            }
+        }
         let index: HashMap<u64, usize> = b
             .model
             .nodes

@@ -338,11 +338,12 @@ fn before_preparing_tissue_moves_rigidly_with_its_bone() {
     }
 }
 
-/// The worker's refinement is the library's stepped pose plus untangling, with the page's table or
+/// The worker's refinement is the library's stepped pose plus its refinement (out of the bones,
+/// untangled), with the page's table or
 /// without it; the session takes the positions only with one finite triple per node.
 #[test]
 fn refine_is_stepped_posing_and_untangling_and_adopting_checks_its_input() {
-    use repose::smoothing::{untangle_model, Blend};
+    use repose::smoothing::{refine_positions, Blend};
     let posture = Posture::new().with("knee_r.flexion", 65.0);
     let text = posture.to_json();
     let (flat, summary) = repose::web::session::refine_model(
@@ -366,8 +367,9 @@ fn refine_is_stepped_posing_and_untangling_and_adopting_checks_its_input() {
     let mut x = p
         .pose_stepped(&posture, Blend::Kriging, 7, &options)
         .expect("poses");
-    let r = untangle_model(&model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
-    assert_eq!(summary["inverted_after"], r.inverted_after);
+    let r = refine_positions(&model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+    assert_eq!(summary["inverted_after"], r.untangle.inverted_after);
+    assert_eq!(summary["pushed_out"], r.pushed_out);
     let direct: Vec<f64> = x.iter().flatten().copied().collect();
     assert_eq!(flat, direct);
     // Without the page's table it prepares again, to the same answer.

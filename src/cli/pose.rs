@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
 use repose::smoothing::{
-    bone_segments, drifting, joint_pairs, merge, steps_for, tolerance, untangle_model, Blend,
+    bone_segments, drifting, joint_pairs, merge, refine_positions, steps_for, tolerance, Blend,
     Positioner, PrepareOptions,
 };
 
@@ -151,8 +151,10 @@ pub struct StepArgs {
     /// step; `repose sweep` tables show the difference. Without it: one step (the blend table).
     #[arg(long, value_name = "DEG")]
     pub stepped: Option<f64>,
-    /// After posing, move the soft-tissue nodes of hexes whose scaled Jacobian fell below 0.2
-    /// (bones and skin stay) until none is below or no move helps; prints what it did.
+    /// After posing, move the soft-tissue nodes that lie inside a bone they slide on (a contact's
+    /// master side) out onto it, then the soft-tissue nodes of hexes whose scaled Jacobian fell
+    /// below 0.2 (bones stay, the skin and those nodes slide in their tangent planes) until none is
+    /// below or no move helps; prints what it did.
     #[arg(long)]
     pub untangle: bool,
 }
@@ -305,10 +307,11 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     };
     let mut after = after;
     if let Some((bone, region_of)) = &untangle_with {
-        let r = untangle_model(&loaded.model, bone, region_of, &mut after, UNTANGLE_TARGET);
+        let q = refine_positions(&loaded.model, bone, region_of, &mut after, UNTANGLE_TARGET);
+        let r = &q.untangle;
         println!(
-            "untangled: {} soft-tissue nodes moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}",
-            r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after
+            "untangled: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}",
+            q.pushed_out, r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after
         );
     }
     let declared: Vec<(u64, u64)> = repose::io::keyword::joint_node_pairs(&loaded.model)

@@ -7,7 +7,7 @@ use clap::Args;
 use repose::kinematics::{apply_rigid, Posture, Skeleton};
 use repose::model::Topology;
 use repose::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
-use repose::smoothing::{steps_for, untangle_model, Blend, Positioner};
+use repose::smoothing::{refine_positions, steps_for, Blend, Positioner};
 use repose::FeModel;
 
 /// `repose quality MODEL [--json | --csv FILE]`: mesh quality and explicit time step.
@@ -196,7 +196,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             let steps = max_step.map_or(1, |d| steps_for(p, d));
             let mut x = positioner.pose_stepped(p, blend, steps, &options)?;
             if untangle {
-                untangle_model(
+                refine_positions(
                     model,
                     &positioner.bone,
                     &positioner.prepared.region_of,

@@ -18,7 +18,7 @@ mod verdict;
 
 pub use hex_batch::hex_qualities;
 pub use metrics::{element_quality, ElementQuality, Metric, PENTA6_TO_VTK_WEDGE};
-pub use penetration::{penetrations, Penetration};
+pub use penetration::{penetrations, push_out, Penetration};
 pub use report::{
     evaluate, ElementRecord, Extreme, Histogram, MaterialSource, MetricStats, PartSummary,
     QualityOptions, QualityReport, Summary, ThresholdCounts, Thresholds, CONVENTIONS,

@@ -62,53 +62,10 @@ pub fn penetrations(
     x: &[[f64; 3]],
     tol: f64,
 ) -> Vec<Penetration> {
-    let index: HashMap<u64, usize> = model
-        .nodes
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.id, i))
-        .collect();
-    let at = |id: &u64| index.get(id).and_then(|&i| x.get(i).map(|p| (i, *p)));
+    let index = node_index(model);
     contacts
         .iter()
         .map(|c| {
-            let master: HashSet<u64> = c.master.iter().copied().collect();
-            let slave: HashSet<u64> = c.slave.iter().copied().collect();
-            let mut tets: Vec<[V3; 4]> = Vec::new();
-            let mut faces: HashMap<Vec<usize>, Vec<V3>> = HashMap::new();
-            let mut master_nodes: HashSet<usize> = HashSet::new();
-            for e in model.elements.iter().filter(|e| master.contains(&e.part)) {
-                let (split, sides): (&[[usize; 4]], &[&[usize]]) = match e.kind {
-                    ElementKind::Hex8 => (&HEX_TETS, &HEX_FACES),
-                    ElementKind::Penta6 => (&PENTA_TETS, &PENTA_FACES),
-                    ElementKind::Tet4 => (&TET_TETS, &TET_FACES),
-                    _ => continue,
-                };
-                let Some(nodes) = e.node_ids().iter().map(at).collect::<Option<Vec<_>>>() else {
-                    continue;
-                };
-                master_nodes.extend(nodes.iter().map(|n| n.0));
-                for t in split {
-                    tets.push(t.map(|k| nodes[k].1));
-                }
-                for f in sides {
-                    let mut key: Vec<usize> = f.iter().map(|&k| nodes[k].0).collect();
-                    key.sort_unstable();
-                    // A face two solids share is inside: seen twice, it goes.
-                    if faces.remove(&key).is_none() {
-                        faces.insert(key, f.iter().map(|&k| nodes[k].1).collect());
-                    }
-                }
-            }
-            let mut slave_nodes: Vec<usize> = model
-                .elements
-                .iter()
-                .filter(|e| slave.contains(&e.part))
-                .flat_map(|e| e.node_ids().iter().filter_map(|id| index.get(id).copied()))
-                .filter(|i| !master_nodes.contains(i))
-                .collect();
-            slave_nodes.sort_unstable();
-            slave_nodes.dedup();
             let mut out = Penetration {
                 title: c.title.clone(),
                 contact_id: c.id,
@@ -116,56 +73,7 @@ pub fn penetrations(
                 deepest_mm: 0.0,
                 deepest_node: None,
             };
-            if tets.is_empty() {
-                return out;
-            }
-            let mut triangles: Vec<[V3; 3]> = Vec::new();
-            let mut face_list: Vec<(&Vec<usize>, &Vec<V3>)> = faces.iter().collect();
-            face_list.sort_unstable_by(|a, b| a.0.cmp(b.0));
-            for (_, f) in face_list {
-                for k in 1..f.len() - 1 {
-                    triangles.push([f[0], f[k], f[k + 1]]);
-                }
-            }
-            let centre = |p: &[V3]| -> V3 {
-                let s = p
-                    .iter()
-                    .fold([0.0; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
-                s.map(|v| v / p.len() as f64)
-            };
-            let tet_centres: Vec<V3> = tets.iter().map(|t| centre(t)).collect();
-            let reach = tets
-                .iter()
-                .zip(&tet_centres)
-                .map(|(t, c)| t.iter().map(|p| norm(sub(*p, *c))).fold(0.0, f64::max))
-                .fold(0.0, f64::max);
-            let tet_tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&tet_centres);
-            let tri_centres: Vec<V3> = triangles.iter().map(|t| centre(t)).collect();
-            let tri_tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&tri_centres);
-            let tri_reach = triangles
-                .iter()
-                .zip(&tri_centres)
-                .map(|(t, c)| t.iter().map(|p| norm(sub(*p, *c))).fold(0.0, f64::max))
-                .fold(0.0, f64::max);
-            for &i in &slave_nodes {
-                // Positions shorter than the model (not the model's): the node is not checked.
-                let Some(&p) = x.get(i) else { continue };
-                let inside = tet_tree
-                    .within_unsorted::<SquaredEuclidean>(&p, reach * reach)
-                    .iter()
-                    .any(|n| in_tet(&tets[n.item as usize], p));
-                if !inside {
-                    continue;
-                }
-                // The nearest outer face: among the triangles whose centres lie within the nearest
-                // centre's distance plus the largest triangle's reach.
-                let near = tri_tree.nearest_one::<SquaredEuclidean>(&p);
-                let r = near.distance.sqrt() + 2.0 * tri_reach;
-                let depth = tri_tree
-                    .within_unsorted::<SquaredEuclidean>(&p, r * r)
-                    .iter()
-                    .map(|n| point_triangle(p, &triangles[n.item as usize]))
-                    .fold(f64::INFINITY, f64::min);
+            for (i, _, depth) in inside(model, &index, c, x) {
                 if depth > tol {
                     out.nodes += 1;
                     if depth > out.deepest_mm {
@@ -177,6 +85,148 @@ pub fn penetrations(
             out
         })
         .collect()
+}
+
+/// Move the slave nodes of `contacts` that lie inside their master side (deeper than `tol`) and
+/// that `movable` allows to move out onto its outer surface (the nearest point of it), contact by
+/// contact in order. The nodes that moved with the unit direction each moved in (the surface's
+/// outward normal there), by node index, each once (the last move).
+pub fn push_out(
+    model: &FeModel,
+    contacts: &[ContactSides],
+    x: &mut [[f64; 3]],
+    movable: &[bool],
+    tol: f64,
+) -> Vec<(usize, [f64; 3])> {
+    let index = node_index(model);
+    let mut moved: HashMap<usize, [f64; 3]> = HashMap::new();
+    for c in contacts {
+        for (i, q, depth) in inside(model, &index, c, x) {
+            if depth > tol && movable.get(i).copied().unwrap_or(false) {
+                let d = sub(q, x[i]);
+                x[i] = q;
+                moved.insert(i, d.map(|v| v / depth));
+            }
+        }
+    }
+    let mut out: Vec<(usize, [f64; 3])> = moved.into_iter().collect();
+    out.sort_unstable_by_key(|m| m.0);
+    out
+}
+
+fn node_index(model: &FeModel) -> HashMap<u64, usize> {
+    model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.id, i))
+        .collect()
+}
+
+/// The slave nodes of contact `c` inside its master side's solids at `x`: (node index, the nearest
+/// point of the master side's outer surface, the distance to it), by node index.
+fn inside(
+    model: &FeModel,
+    index: &HashMap<u64, usize>,
+    c: &ContactSides,
+    x: &[[f64; 3]],
+) -> Vec<(usize, V3, f64)> {
+    let at = |id: &u64| index.get(id).and_then(|&i| x.get(i).map(|p| (i, *p)));
+    let master: HashSet<u64> = c.master.iter().copied().collect();
+    let slave: HashSet<u64> = c.slave.iter().copied().collect();
+    let mut tets: Vec<[V3; 4]> = Vec::new();
+    let mut faces: HashMap<Vec<usize>, Vec<V3>> = HashMap::new();
+    let mut master_nodes: HashSet<usize> = HashSet::new();
+    for e in model.elements.iter().filter(|e| master.contains(&e.part)) {
+        let (split, sides): (&[[usize; 4]], &[&[usize]]) = match e.kind {
+            ElementKind::Hex8 => (&HEX_TETS, &HEX_FACES),
+            ElementKind::Penta6 => (&PENTA_TETS, &PENTA_FACES),
+            ElementKind::Tet4 => (&TET_TETS, &TET_FACES),
+            _ => continue,
+        };
+        let Some(nodes) = e.node_ids().iter().map(at).collect::<Option<Vec<_>>>() else {
+            continue;
+        };
+        master_nodes.extend(nodes.iter().map(|n| n.0));
+        for t in split {
+            tets.push(t.map(|k| nodes[k].1));
+        }
+        for f in sides {
+            let mut key: Vec<usize> = f.iter().map(|&k| nodes[k].0).collect();
+            key.sort_unstable();
+            // A face two solids share is inside: seen twice, it goes.
+            if faces.remove(&key).is_none() {
+                faces.insert(key, f.iter().map(|&k| nodes[k].1).collect());
+            }
+        }
+    }
+    let mut slave_nodes: Vec<usize> = model
+        .elements
+        .iter()
+        .filter(|e| slave.contains(&e.part))
+        .flat_map(|e| e.node_ids().iter().filter_map(|id| index.get(id).copied()))
+        .filter(|i| !master_nodes.contains(i))
+        .collect();
+    slave_nodes.sort_unstable();
+    slave_nodes.dedup();
+    let mut out = Vec::new();
+    if tets.is_empty() {
+        return out;
+    }
+    let mut triangles: Vec<[V3; 3]> = Vec::new();
+    let mut face_list: Vec<(&Vec<usize>, &Vec<V3>)> = faces.iter().collect();
+    face_list.sort_unstable_by(|a, b| a.0.cmp(b.0));
+    for (_, f) in face_list {
+        for k in 1..f.len() - 1 {
+            triangles.push([f[0], f[k], f[k + 1]]);
+        }
+    }
+    let centre = |p: &[V3]| -> V3 {
+        let s = p
+            .iter()
+            .fold([0.0; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
+        s.map(|v| v / p.len() as f64)
+    };
+    let tet_centres: Vec<V3> = tets.iter().map(|t| centre(t)).collect();
+    let reach = tets
+        .iter()
+        .zip(&tet_centres)
+        .map(|(t, c)| t.iter().map(|p| norm(sub(*p, *c))).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    let tet_tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&tet_centres);
+    let tri_centres: Vec<V3> = triangles.iter().map(|t| centre(t)).collect();
+    let tri_tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&tri_centres);
+    let tri_reach = triangles
+        .iter()
+        .zip(&tri_centres)
+        .map(|(t, c)| t.iter().map(|p| norm(sub(*p, *c))).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    for &i in &slave_nodes {
+        // Positions shorter than the model (not the model's): the node is not checked.
+        let Some(&p) = x.get(i) else { continue };
+        let is_inside = tet_tree
+            .within_unsorted::<SquaredEuclidean>(&p, reach * reach)
+            .iter()
+            .any(|n| in_tet(&tets[n.item as usize], p));
+        if !is_inside {
+            continue;
+        }
+        // The nearest outer face: among the triangles whose centres lie within the nearest
+        // centre's distance plus the largest triangle's reach.
+        let near = tri_tree.nearest_one::<SquaredEuclidean>(&p);
+        let r = near.distance.sqrt() + 2.0 * tri_reach;
+        let mut found = tri_tree.within_unsorted::<SquaredEuclidean>(&p, r * r);
+        found.sort_unstable_by_key(|n| n.item);
+        let best = found
+            .iter()
+            .map(|n| {
+                let q = closest_on_triangle(p, &triangles[n.item as usize]);
+                (norm(sub(p, q)), q)
+            })
+            .fold((f64::INFINITY, p), |a, b| if b.0 < a.0 { b } else { a });
+        out.push((i, best.1, best.0));
+    }
+    out
 }
 
 fn det(a: V3, b: V3, c: V3, d: V3) -> f64 {
@@ -200,8 +250,8 @@ fn in_tet(t: &[V3; 4], p: V3) -> bool {
     .all(|&s| s * v.signum() >= eps)
 }
 
-/// Distance from `p` to a triangle (Ericson, Real-Time Collision Detection, 5.1.5).
-fn point_triangle(p: V3, t: &[V3; 3]) -> f64 {
+/// The point of a triangle nearest to `p` (Ericson, Real-Time Collision Detection, 5.1.5).
+fn closest_on_triangle(p: V3, t: &[V3; 3]) -> V3 {
     let (a, b, c) = (t[0], t[1], t[2]);
     let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
     let (d1, d2) = (dot(ab, ap), dot(ac, ap));
@@ -212,7 +262,7 @@ fn point_triangle(p: V3, t: &[V3; 3]) -> f64 {
             a[2] + u * ab[2] + v * ac[2],
         ]
     };
-    let q = if d1 <= 0.0 && d2 <= 0.0 {
+    if d1 <= 0.0 && d2 <= 0.0 {
         a
     } else {
         let bp = sub(p, b);
@@ -239,8 +289,7 @@ fn point_triangle(p: V3, t: &[V3; 3]) -> f64 {
             let denom = 1.0 / (va + vb + vc);
             lerp2(vb * denom, vc * denom)
         }
-    };
-    norm(sub(p, q))
+    }
 }
 
 #[cfg(test)]
@@ -249,6 +298,35 @@ mod tests {
     use crate::model::{Element, Node, Part, PartKind};
 
     /// A unit-10 cube (master, part 1) and a slave hex (part 2) on top of it sharing no nodes.
+    #[test]
+    fn nodes_inside_move_out_to_the_nearest_face_and_held_ones_stay() {
+        let mut m = cubes(0.0);
+        m.nodes[8].pos = [5.0, 5.0, 7.5]; // 2.5 under the top face
+        m.nodes[9].pos = [9.0, 5.0, 6.0]; // 1.0 inside the side face x = 10
+        m.nodes[10].pos = [5.0, 5.0, 9.0];
+        let mut x = m.positions();
+        let mut movable = vec![true; x.len()];
+        movable[10] = false;
+        let moved = push_out(&m, &sides(), &mut x, &movable, 1e-6);
+        assert_eq!(moved.len(), 2);
+        assert_eq!(moved[0].0, 8);
+        assert!((0..3).all(|c| (moved[0].1[c] - [0.0, 0.0, 1.0][c]).abs() < 1e-12));
+        assert!(
+            (0..3).all(|c| (x[8][c] - [5.0, 5.0, 10.0][c]).abs() < 1e-12),
+            "{:?}",
+            x[8]
+        );
+        assert!(
+            (0..3).all(|c| (x[9][c] - [10.0, 5.0, 6.0][c]).abs() < 1e-12),
+            "{:?}",
+            x[9]
+        );
+        assert!((0..3).all(|c| (moved[1].1[c] - [1.0, 0.0, 0.0][c]).abs() < 1e-12));
+        assert_eq!(x[10], [5.0, 5.0, 9.0]);
+        let left = &penetrations(&m, &sides(), &x, 1e-6)[0];
+        assert_eq!((left.nodes, left.deepest_node), (1, Some(11)));
+    }
+
     fn cubes(sink: f64) -> FeModel {
         let mut m = FeModel::default();
         let corners = |z0: f64| {

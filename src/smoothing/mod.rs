@@ -21,4 +21,7 @@ pub use prepare::{
 };
 pub use rotational::{pose_rotation_aware, RegionFrame};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};
-pub use untangle::{untangle, untangle_model, untangle_sliding, UntangleReport};
+pub use untangle::{
+    refine_positions, untangle, untangle_model, untangle_model_sliding, untangle_sliding,
+    RefineReport, UntangleReport, PUSH_OUT_TOL,
+};

@@ -38,6 +38,19 @@ pub fn untangle_model(
     x: &mut [[f64; 3]],
     target: f64,
 ) -> UntangleReport {
+    untangle_model_sliding(model, bone, region_of, x, target, &[])
+}
+
+/// As [`untangle_model`], the nodes of `planes` (node index, unit normal) sliding in the plane
+/// through them normal to that (which takes the place of a skin node's own plane).
+pub fn untangle_model_sliding(
+    model: &FeModel,
+    bone: &[Option<u32>],
+    region_of: &[Option<u32>],
+    x: &mut [[f64; 3]],
+    target: f64,
+    planes: &[(usize, [f64; 3])],
+) -> UntangleReport {
     let index: HashMap<u64, u32> = model
         .nodes
         .iter()
@@ -96,7 +109,7 @@ pub fn untangle_model(
             }
         }
     }
-    let slide: Vec<Option<[f64; 3]>> = (0..model.nodes.len())
+    let mut slide: Vec<Option<[f64; 3]>> = (0..model.nodes.len())
         .map(|i| {
             if !shell[i] {
                 return None;
@@ -111,7 +124,50 @@ pub fn untangle_model(
             })
         })
         .collect();
+    for &(v, n) in planes {
+        if let Some(s) = slide.get_mut(v) {
+            *s = Some(n);
+        }
+    }
     untangle_sliding(x, &hexes, &movable, &slide, target, 200)
+}
+
+/// Tolerance of [`refine_positions`]' contact check, mm: nodes less deep stay where they are.
+pub const PUSH_OUT_TOL: f64 = 1e-3;
+
+/// What [`refine_positions`] did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RefineReport {
+    /// Soft-tissue nodes moved out of the solids of a contact's master side (each counted once
+    /// per pass).
+    pub pushed_out: usize,
+    pub untangle: UntangleReport,
+}
+
+/// The refinement after a (stepped) pose: the soft-tissue nodes of the joint regions (as
+/// [`untangle_model`] moves) that lie inside the solids of the master side of one of the model's
+/// contacts (a lining kriged into the bone it slides on) move out onto its surface, then the model
+/// is untangled, those nodes sliding in the surface's tangent plane.
+pub fn refine_positions(
+    model: &FeModel,
+    bone: &[Option<u32>],
+    region_of: &[Option<u32>],
+    x: &mut [[f64; 3]],
+    target: f64,
+) -> RefineReport {
+    let contacts = crate::io::keyword::contact_sides(model);
+    let movable: Vec<bool> = (0..model.nodes.len())
+        .map(|i| {
+            bone.get(i).is_some_and(Option::is_none)
+                && region_of.get(i).is_some_and(Option::is_some)
+        })
+        .collect();
+    let pushed = crate::quality::push_out(model, &contacts, x, &movable, PUSH_OUT_TOL);
+    let untangle = untangle_model_sliding(model, bone, region_of, x, target, &pushed);
+    RefineReport {
+        pushed_out: pushed.len(),
+        untangle,
+    }
 }
 
 /// Hex faces by local nodes, in the order the groups are tried (the model's faces of

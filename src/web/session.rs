@@ -17,7 +17,7 @@ use crate::kinematics::{
 use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
 use crate::smoothing::{
-    affines, bone_segments, home_segments, rigid_table, steps_for, untangle_model, Blend,
+    affines, bone_segments, home_segments, refine_positions, rigid_table, steps_for, Blend,
     BlendTable, Positioner, PrepareOptions,
 };
 
@@ -173,7 +173,8 @@ pub const REFINE_TARGET: f64 = 0.2;
 /// steps of at most `max_step_deg` with the tissue re-kriged at each, then untangled, exactly as
 /// `repose pose --stepped DEG --untangle [--rotation-aware]`. `prepared` is the blend table the page
 /// holds (prepared again here when absent or refused). Returns the positions (x, y, z per node)
-/// and a JSON summary `{steps, moved, below_before, below_after, inverted_before, inverted_after}`.
+/// and a JSON summary `{steps, pushed_out, moved, below_before, below_after, inverted_before,
+/// inverted_after}`.
 #[allow(clippy::too_many_arguments)]
 pub fn refine_model(
     kind: &str,
@@ -212,15 +213,17 @@ pub fn refine_model(
     let mut x = p
         .pose_stepped(&posture, blend, steps, &options)
         .map_err(|e| e.to_string())?;
-    let r = untangle_model(
+    let q = refine_positions(
         &model,
         &p.bone,
         &p.prepared.region_of,
         &mut x,
         REFINE_TARGET,
     );
+    let r = &q.untangle;
     let summary = json!({
         "steps": steps,
+        "pushed_out": q.pushed_out,
         "moved": r.moved,
         "below_before": r.below_before,
         "below_after": r.below_after,
