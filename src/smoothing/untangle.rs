@@ -5,8 +5,10 @@
 //! the target, summed: 0 when all reach it), so a move that spoils a good neighbour pays for it.
 //! Moves are pattern searches (14 directions, shrinking step) of single nodes, then of the movable
 //! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one).
-//! Bones, other fixed nodes and shells' nodes stay, and no edge may shrink below a fifth of its
-//! length before untangling, so elements cannot collapse. Sweeps repeat while anything improves.
+//! Bones and other fixed nodes stay; a node given a plane (the skin's nodes in their tangent
+//! plane, nodes just moved out of a bone on its surface) slides in it. No edge may shrink below a
+//! fifth of its length before untangling, so elements cannot collapse. Sweeps repeat while
+//! anything improves.
 
 use std::collections::HashMap;
 
@@ -28,9 +30,9 @@ pub struct UntangleReport {
 }
 
 /// Untangle a posed model: the movable nodes are the soft tissue of the joint regions (`bone` has
-/// no segment for them, `region_of` a region), less the nodes of shells (the skin keeps its
-/// place). Only the model's hex8 elements are looked at; elements whose node ids do not resolve
-/// are skipped.
+/// no segment for them, `region_of` a region); the nodes of shells (the skin) among them slide in
+/// the skin's tangent plane (the area-weighted normal of their shells where they are posed). Only
+/// the model's hex8 elements are looked at; elements whose node ids do not resolve are skipped.
 pub fn untangle_model(
     model: &FeModel,
     bone: &[Option<u32>],
