@@ -1358,8 +1358,8 @@ mod on_the_reference_body {
     /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
     /// forward kinematics puts them, and at 100 deg of knee flexion (the goal) the soft
     /// tissue inverts far fewer hexes than in one step; the refinement then moves the lining out of
-    /// the femur and leaves no hex below a scaled Jacobian of 0.2, moving only soft tissue of the
-    /// regions, the skin in its own plane.
+    /// the femur and the tibia's joint space out of the condyles and leaves no hex below a scaled
+    /// Jacobian of 0.2, moving no bone node, the skin in its own plane.
     #[test]
     fn stepped_posing_and_untangling_reach_100_deg_of_knee_flexion() {
         let b = standard();
@@ -1388,15 +1388,11 @@ mod on_the_reference_body {
         let r = &q.untangle;
         assert!(q.pushed_out > 0, "{q:?}");
         assert_eq!((r.inverted_after, r.below_after), (0, 0), "{r:?}");
-        // No soft tissue is left inside a bone it slides on; the tibia's joint space, rigid with the
-        // tibia, sinks less than 2 mm into the condyles (which are not exactly round).
+        // No tissue is left inside a bone it slides on (the lining kriged into the femur, the
+        // tibia's joint space sunk into the condyles, which are not exactly round).
         let contacts = repose::io::keyword::contact_sides(&b.model);
         for c in repose::quality::penetrations(&b.model, &contacts, &stepped, 2e-3) {
-            if c.title.starts_with("joint space tibia_r") {
-                assert!(c.deepest_mm < 2.0, "{c:?}");
-            } else {
-                assert_eq!(c.nodes, 0, "{c:?}");
-            }
+            assert_eq!(c.nodes, 0, "{c:?}");
         }
         let index: HashMap<u64, usize> = b
             .model
@@ -1424,17 +1420,36 @@ mod on_the_reference_body {
                 skin[index[id]] = true;
             }
         }
-        let mut skin_moved = 0;
+        // Bone nodes stay; what moves is the regions' soft tissue and the riding joint space's
+        // nodes moved out of the condyles.
+        let mut on_bone = vec![false; b.model.nodes.len()];
+        for e in &b.model.elements {
+            if b.model
+                .part(e.part)
+                .is_some_and(|q| q.kind == PartKind::Bone)
+            {
+                for id in e.node_ids() {
+                    on_bone[index[id]] = true;
+                }
+            }
+        }
+        let (mut skin_moved, mut rigid_moved) = (0, 0);
         for (i, (a, z)) in before.iter().zip(&stepped).enumerate() {
             if a != z {
+                assert!(!on_bone[i], "bone node {i} moved");
                 assert!(
-                    p.bone[i].is_none() && p.prepared.region_of[i].is_some(),
+                    p.bone[i].is_some() || p.prepared.region_of[i].is_some(),
                     "node {i} moved"
                 );
                 skin_moved += usize::from(skin[i]);
+                rigid_moved += usize::from(p.bone[i].is_some());
             }
         }
         assert!(skin_moved > 0, "no skin node slid");
+        assert!(
+            rigid_moved > 0,
+            "the joint space was not moved out of the condyles"
+        );
     }
 
     #[test]

@@ -13,7 +13,7 @@
 use std::collections::HashMap;
 
 use crate::body::{hex_scaled_jacobian, hex_tangle, HEX_EDGES as EDGES};
-use crate::model::{ElementKind, FeModel};
+use crate::model::{ElementKind, FeModel, PartKind};
 
 /// What [`untangle`] did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -126,9 +126,11 @@ pub fn untangle_model_sliding(
             })
         })
         .collect();
+    let mut movable = movable;
     for &(v, n) in planes {
         if let Some(s) = slide.get_mut(v) {
             *s = Some(n);
+            movable[v] = true;
         }
     }
     untangle_sliding(x, &hexes, &movable, &slide, target, 200)
@@ -147,9 +149,10 @@ pub struct RefineReport {
 }
 
 /// The refinement after a (stepped) pose: the soft-tissue nodes of the joint regions (as
-/// [`untangle_model`] moves) that lie inside the solids of the master side of one of the model's
-/// contacts (a lining kriged into the bone it slides on) move out onto its surface, then the model
-/// is untangled, those nodes sliding in the surface's tangent plane.
+/// [`untangle_model`] moves) and the nodes of rigid tissue that is no bone (a joint space riding on
+/// its bone) that lie inside the solids of the master side of one of the model's contacts (a lining
+/// kriged into the bone it slides on, the knee's joint space sunk into the condyles) move out onto
+/// its surface, then the model is untangled, those nodes sliding in the surface's tangent plane.
 pub fn refine_positions(
     model: &FeModel,
     bone: &[Option<u32>],
@@ -164,7 +167,28 @@ pub fn refine_positions(
                 && region_of.get(i).is_some_and(Option::is_some)
         })
         .collect();
-    let pushed = crate::quality::push_out(model, &contacts, x, &movable, PUSH_OUT_TOL);
+    // Rigid tissue that is no bone (a joint space riding on its bone) may be moved out too: it is
+    // flesh in the deck, rigid only for the blend.
+    let index: HashMap<u64, usize> = model
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.id, i))
+        .collect();
+    let mut on_bone = vec![false; model.nodes.len()];
+    for e in &model.elements {
+        if model.part(e.part).is_some_and(|p| p.kind == PartKind::Bone) {
+            for id in e.node_ids() {
+                if let Some(&i) = index.get(id) {
+                    on_bone[i] = true;
+                }
+            }
+        }
+    }
+    let push_movable: Vec<bool> = (0..model.nodes.len())
+        .map(|i| movable[i] || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
+        .collect();
+    let pushed = crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL);
     let untangle = untangle_model_sliding(model, bone, region_of, x, target, &pushed);
     RefineReport {
         pushed_out: pushed.len(),
