@@ -640,10 +640,11 @@ fn the_knees_linings_are_cut_from_the_femur_where_the_plateau_slides() {
     }
 }
 
-/// The knees' joint spaces ride on one bone of their pair, the one away from the joint's centre (the
-/// tibial plateau: they slide on the femoral condyles), as a part of that bone's segment, and share
-/// no node with bone or tissue of another segment. The other joint spaces (the hips' among them)
-/// belong to no segment (their copies are soft tissue).
+/// The knees' and hips' joint spaces ride on one bone of their pair, the one away from the joint's
+/// centre (the tibial plateau, sliding on the femoral condyles; the acetabulum, sliding on the femoral
+/// head), as a part of that bone's segment, and share no node with bone or tissue of another segment.
+/// The other joint spaces (the shoulders' among them) belong to no segment (their copies are soft
+/// tissue).
 #[test]
 fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
     let b = coarse();
@@ -661,12 +662,20 @@ fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
         .filter(|p| of_part.contains_key(&p.id))
         .collect();
     for side in ["_l", "_r"] {
-        let title = format!("joint space tibia{side} against femur{side}");
-        assert!(
-            spaces.iter().any(|p| p.title == title),
-            "no riding part {title}"
-        );
+        for title in [
+            format!("joint space tibia{side} against femur{side}"),
+            format!("joint space pelvis against femur{side}"),
+        ] {
+            assert!(
+                spaces.iter().any(|p| p.title == title),
+                "no riding part {title}"
+            );
+        }
     }
+    let rides = |own: &str, other: &str| {
+        own.starts_with("tibia_") && other.starts_with("femur_")
+            || own == "pelvis" && other.starts_with("femur_")
+    };
     for p in all
         .iter()
         .filter(|p| !p.title.starts_with("joint space lining "))
@@ -677,17 +686,9 @@ fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
         match of_part.get(&p.id) {
             Some(s) => {
                 assert_eq!(s, own, "{}", p.title);
-                assert!(
-                    own.starts_with("tibia_") && other.starts_with("femur_"),
-                    "{} rides",
-                    p.title
-                );
+                assert!(rides(own, other), "{} rides", p.title);
             }
-            None => assert!(
-                !(own.starts_with("tibia_") && other.starts_with("femur_")),
-                "{} does not ride",
-                p.title
-            ),
+            None => assert!(!rides(own, other), "{} does not ride", p.title),
         }
     }
     // The segment whose tissue each node belongs to: bones by their segment, joint spaces by the

@@ -8,13 +8,13 @@
 //! the tissue blend does and with nothing left to move. Production HBMs model the same cavity:
 //! cartilage on each bone, a sliding contact between them, the capsule around.
 //!
-//! At the knees ([`RIDING_JOINTS`]) the joint space rides on the tibial plateau: it joins the
-//! tibia's segment (rigid tissue) and is cut from every other segment's tissue, so it slides on the
-//! femoral condyles. Where it will slide within the joint's normal range (the joint space's nodes
+//! At the knees and hips ([`RIDING_JOINTS`]) the joint space rides on the tibial plateau and the
+//! acetabulum: it joins the tibia's (the pelvis's) segment as rigid tissue and is cut from every other
+//! segment's tissue, so it slides on the femoral condyles (head). Where it will slide within the joint's normal range (the joint space's nodes
 //! turned about each motion's axis through its range, every 5 deg, passing within a cell of a
-//! node of the femur), the flesh held to the femur is cut from it as well: the lining (the
-//! posterior condyles and the sides of the condyles, which the plateau reaches in flexion), a part
-//! of its own that slides on the femur. Without it the riding joint space runs into flesh held
+//! node of the femur), the flesh held to the femur is cut from it as well: the lining (at the knee
+//! the posterior condyles and the sides of the condyles, which the plateau reaches in flexion), a
+//! part of its own that slides on the femur. Without it the riding joint space runs into flesh held
 //! to the bone it slides on, and no placing of the soft nodes can keep that flesh's hexes whole
 //! (the first inverted hex of the knee: 70 deg without the lining, none to 110 deg with it, stepped
 //! and untangled at the standard level). Elsewhere it keeps the bone it shares more nodes with and
@@ -34,8 +34,9 @@ use super::binding::Binding;
 use crate::kinematics::{Catalog, RIGID_ATTACHMENTS};
 use crate::model::{ElementKind, FeModel, Part, PartKind, PartSet, VerbatimBlock};
 
-/// Joints whose joint spaces ride on one bone and slide on the other (see [`open`]).
-pub const RIDING_JOINTS: [&str; 1] = ["knee"];
+/// Joints whose joint spaces ride on one bone and slide on the other (see [`open`]). Riding measured
+/// worse at the wrist, elbow, forearm, ankle and shoulder (docs/reference-body.md, "Joint spaces").
+pub const RIDING_JOINTS: [&str; 2] = ["knee", "hip"];
 
 /// First part id of the joint-space parts (bones are 11.., flesh 1, skin 2).
 pub const FIRST_JOINT_SPACE_PART: u64 = 101;
