@@ -640,11 +640,11 @@ fn the_knees_linings_are_cut_from_the_femur_where_the_plateau_slides() {
     }
 }
 
-/// The knees' and hips' joint spaces ride on one bone of their pair, the one away from the joint's
-/// centre (the tibial plateau, sliding on the femoral condyles; the acetabulum, sliding on the femoral
-/// head), as a part of that bone's segment, and share no node with bone or tissue of another segment.
-/// The other joint spaces (the shoulders' among them) belong to no segment (their copies are soft
-/// tissue).
+/// The joint spaces of the knees, hips, shoulders, forearms and wrists ride on one bone of their
+/// pair, the one away from the joint's centre (the tibial plateau, sliding on the femoral condyles;
+/// the acetabulum, sliding on the femoral head), as a part of that bone's segment, and share no node
+/// with bone or tissue of another segment. The other joint spaces (the elbows' and ankles') belong
+/// to no segment (their copies are soft tissue).
 #[test]
 fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
     let b = coarse();
@@ -672,9 +672,21 @@ fn joint_spaces_ride_on_one_bone_and_are_cut_from_the_rest() {
             );
         }
     }
+    // The pairs across the riding joints (knee, hip, shoulder, forearm, wrist), either way round.
     let rides = |own: &str, other: &str| {
-        own.starts_with("tibia_") && other.starts_with("femur_")
-            || own == "pelvis" && other.starts_with("femur_")
+        let bone = |s: &str| s.trim_end_matches("_l").trim_end_matches("_r").to_owned();
+        let mut pair = [bone(own), bone(other)];
+        pair.sort();
+        matches!(
+            [pair[0].as_str(), pair[1].as_str()],
+            ["femur", "tibia"]
+                | ["femur", "pelvis"]
+                | ["humerus", "scapula"]
+                | ["humerus", "trunk"]
+                | ["radius", "ulna"]
+                | ["hand", "radius"]
+                | ["hand", "ulna"]
+        )
     };
     for p in all
         .iter()

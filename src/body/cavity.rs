@@ -8,15 +8,17 @@
 //! the tissue blend does and with nothing left to move. Production HBMs model the same cavity:
 //! cartilage on each bone, a sliding contact between them, the capsule around.
 //!
-//! At the knees and hips ([`RIDING_JOINTS`]) the joint space rides on the tibial plateau and the
-//! acetabulum: it joins the tibia's (the pelvis's) segment as rigid tissue and is cut from every other
-//! segment's tissue, so it slides on the femoral condyles (head). Where it will slide within the joint's normal range (the joint space's nodes
-//! turned about each motion's axis through its range, every 5 deg, passing within a cell of a
-//! node of the femur), the flesh held to the femur is cut from it as well: the lining (at the knee
-//! the posterior condyles and the sides of the condyles, which the plateau reaches in flexion), a
-//! part of its own that slides on the femur. Without it the riding joint space runs into flesh held
+//! At the knees, hips, shoulders, forearms and wrists ([`RIDING_JOINTS`]) the joint space rides on
+//! the bone away from the joint's centre (the tibial plateau, the acetabulum, the glenoid): it joins
+//! that bone's segment as rigid tissue and is cut from every other segment's tissue, so it slides on
+//! the other bone (the femoral condyles, the femoral head, the humeral head). Where it will slide
+//! within the joint's normal range (the joint space's nodes turned about each motion's axis through
+//! its range, every 5 deg, passing within a cell of a node of the other bone), the flesh held to
+//! that bone is cut from it as well: the lining (at the
+//! knee the posterior condyles and the sides of the condyles, which the plateau reaches in flexion),
+//! a part of its own that slides on the bone. Without it the riding joint space runs into flesh held
 //! to the bone it slides on, and no placing of the soft nodes can keep that flesh's hexes whole
-//! (the first inverted hex of the knee: 70 deg without the lining, none to 110 deg with it, stepped
+//! (the first inverted hex of the knee: 70 deg without the lining, none to 120 deg with it, stepped
 //! and untangled at the standard level). Elsewhere it keeps the bone it shares more nodes with and
 //! its copies are soft tissue, which the kriging moves with the other bone and the untangling after
 //! a pose may move (riding there measured worse: docs/reference-body.md, "Joint spaces").
@@ -34,9 +36,9 @@ use super::binding::Binding;
 use crate::kinematics::{Catalog, RIGID_ATTACHMENTS};
 use crate::model::{ElementKind, FeModel, Part, PartKind, PartSet, VerbatimBlock};
 
-/// Joints whose joint spaces ride on one bone and slide on the other (see [`open`]). Riding measured
-/// worse at the wrist, elbow, forearm, ankle and shoulder (docs/reference-body.md, "Joint spaces").
-pub const RIDING_JOINTS: [&str; 2] = ["knee", "hip"];
+/// Joints whose joint spaces ride on one bone and slide on the other (see [`open`]). Riding at the
+/// elbows measured worse and at the ankles no different (docs/reference-body.md, "Joint spaces").
+pub const RIDING_JOINTS: [&str; 5] = ["knee", "hip", "shoulder", "forearm", "wrist"];
 
 /// First part id of the joint-space parts (bones are 11.., flesh 1, skin 2).
 pub const FIRST_JOINT_SPACE_PART: u64 = 101;
