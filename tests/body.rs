@@ -1346,26 +1346,25 @@ mod on_the_reference_body {
         }
     }
 
-    /// Inverted hexes of the model at positions `x`.
-    fn inverted(model: &repose::model::FeModel, x: &[[f64; 3]]) -> usize {
-        let index: HashMap<u64, usize> = model
-            .nodes
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (n.id, i))
-            .collect();
+    /// The scaled Jacobian of every hex of the model at positions `x`.
+    fn hex_sjs(model: &repose::model::FeModel, x: &[[f64; 3]]) -> Vec<f64> {
+        let index = model.node_index();
         model
             .elements
             .iter()
             .filter(|e| e.kind == ElementKind::Hex8)
-            .filter(|e| {
+            .map(|e| {
                 let p: Vec<[f64; 3]> = e.node_ids().iter().map(|id| x[index[id]]).collect();
                 repose::quality::element_quality(e.kind, &p)
                     .expect("hex")
                     .scaled_jacobian
-                    <= 0.0
             })
-            .count()
+            .collect()
+    }
+
+    /// Inverted hexes of the model at positions `x`.
+    fn inverted(model: &repose::model::FeModel, x: &[[f64; 3]]) -> usize {
+        hex_sjs(model, x).iter().filter(|&&q| q <= 0.0).count()
     }
 
     /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
@@ -1407,24 +1406,9 @@ mod on_the_reference_body {
         for c in repose::quality::penetrations(&b.model, &contacts, &stepped, 2e-3) {
             assert_eq!(c.nodes, 0, "{c:?}");
         }
-        let index: HashMap<u64, usize> = b
-            .model
-            .nodes
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (n.id, i))
-            .collect();
-        let worst = b
-            .model
-            .elements
-            .iter()
-            .filter(|e| e.kind == ElementKind::Hex8)
-            .map(|e| {
-                let c: Vec<[f64; 3]> = e.node_ids().iter().map(|id| stepped[index[id]]).collect();
-                repose::quality::element_quality(e.kind, &c)
-                    .expect("hex")
-                    .scaled_jacobian
-            })
+        let index = b.model.node_index();
+        let worst = hex_sjs(&b.model, &stepped)
+            .into_iter()
             .fold(f64::INFINITY, f64::min);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
         let mut skin = vec![false; b.model.nodes.len()];
@@ -1435,17 +1419,7 @@ mod on_the_reference_body {
         }
         // Bone nodes stay; what moves is the regions' soft tissue and the riding joint space's
         // nodes moved out of the condyles.
-        let mut on_bone = vec![false; b.model.nodes.len()];
-        for e in &b.model.elements {
-            if b.model
-                .part(e.part)
-                .is_some_and(|q| q.kind == PartKind::Bone)
-            {
-                for id in e.node_ids() {
-                    on_bone[index[id]] = true;
-                }
-            }
-        }
+        let on_bone = b.model.bone_part_nodes(&index);
         let (mut skin_moved, mut rigid_moved) = (0, 0);
         for (i, (a, z)) in before.iter().zip(&stepped).enumerate() {
             if a != z {

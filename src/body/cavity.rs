@@ -401,13 +401,11 @@ pub fn open(
         .iter()
         .find(|p| p.kind == PartKind::Flesh)
         .map_or((1, 1), |p| (p.section, p.material));
-    let mut by_id: Vec<((String, String), u64)> = space_parts.into_iter().collect();
-    by_id.sort_unstable_by_key(|&(_, id)| id);
-    for ((own, other), id) in by_id {
-        let title = format!("joint space {own} against {other}");
+    // A joint-space part, its part set of the bones it slides on (by `facing`) and the contact.
+    let mut add = |model: &mut FeModel, id: u64, title: &str| {
         model.parts.push(Part {
             id,
-            title: title.clone(),
+            title: title.to_owned(),
             kind: PartKind::Flesh,
             section: flesh_section,
             material: flesh_material,
@@ -428,43 +426,28 @@ pub fn open(
             attributes: [0.0; 4],
             parts: bones,
         });
-        model.verbatim.push(contact_block(id, set, &title));
+        model.verbatim.push(contact_block(id, set, title));
         report
             .parts
-            .push((title, hexes_of.get(&id).copied().unwrap_or(0)));
+            .push((title.to_owned(), hexes_of.get(&id).copied().unwrap_or(0)));
+    };
+    let mut by_id: Vec<((String, String), u64)> = space_parts.into_iter().collect();
+    by_id.sort_unstable_by_key(|&(_, id)| id);
+    let mut rides_on = Vec::new();
+    for ((own, other), id) in by_id {
+        add(model, id, &format!("joint space {own} against {other}"));
         if riding_parts.contains(&id) {
-            report.rides_on.push((id, own));
+            rides_on.push((id, own));
         }
     }
     for (id, slid, facing_bone) in linings {
-        let title = format!("joint space lining {slid} under {facing_bone}");
-        model.parts.push(Part {
+        add(
+            model,
             id,
-            title: title.clone(),
-            kind: PartKind::Flesh,
-            section: flesh_section,
-            material: flesh_material,
-            ..Part::default()
-        });
-        let bones: Vec<u64> = binding
-            .segments
-            .get(&slid)
-            .into_iter()
-            .flat_map(|g| g.parts.iter().copied())
-            .filter(|p| kind.get(p) == Some(&PartKind::Bone))
-            .collect();
-        let set = CONTACT_SET_BASE + id;
-        model.part_sets.push(PartSet {
-            id: set,
-            title: Some(format!("bones under {title}")),
-            attributes: [0.0; 4],
-            parts: bones,
-        });
-        model.verbatim.push(contact_block(id, set, &title));
-        report
-            .parts
-            .push((title, hexes_of.get(&id).copied().unwrap_or(0)));
+            &format!("joint space lining {slid} under {facing_bone}"),
+        );
     }
+    report.rides_on = rides_on;
     report
 }
 

@@ -370,4 +370,33 @@ impl FeModel {
     pub fn positions(&self) -> Vec<[f64; 3]> {
         self.nodes.iter().map(|n| n.pos).collect()
     }
+
+    /// Each node id's index in `nodes` (of a repeated id, the last).
+    pub fn node_index(&self) -> std::collections::HashMap<u64, usize> {
+        self.nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.id, i))
+            .collect()
+    }
+
+    /// Per node (in the order of `nodes`): whether an element of a bone part uses it. `index` is
+    /// [`FeModel::node_index`]; ids it lacks are skipped.
+    pub fn bone_part_nodes(&self, index: &std::collections::HashMap<u64, usize>) -> Vec<bool> {
+        let bone: std::collections::HashSet<u64> = self
+            .parts
+            .iter()
+            .filter(|p| p.kind == PartKind::Bone)
+            .map(|p| p.id)
+            .collect();
+        let mut on = vec![false; self.nodes.len()];
+        for e in self.elements.iter().filter(|e| bone.contains(&e.part)) {
+            for id in e.node_ids() {
+                if let Some(&i) = index.get(id) {
+                    on[i] = true;
+                }
+            }
+        }
+        on
+    }
 }

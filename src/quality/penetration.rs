@@ -62,7 +62,7 @@ pub fn penetrations(
     x: &[[f64; 3]],
     tol: f64,
 ) -> Vec<Penetration> {
-    let index = node_index(model);
+    let index = model.node_index();
     contacts
         .iter()
         .map(|c| {
@@ -98,7 +98,7 @@ pub fn push_out(
     movable: &[bool],
     tol: f64,
 ) -> Vec<(usize, [f64; 3])> {
-    let index = node_index(model);
+    let index = model.node_index();
     let mut moved: HashMap<usize, [f64; 3]> = HashMap::new();
     for c in contacts {
         for (i, q, depth) in inside(model, &index, c, x) {
@@ -112,15 +112,6 @@ pub fn push_out(
     let mut out: Vec<(usize, [f64; 3])> = moved.into_iter().collect();
     out.sort_unstable_by_key(|m| m.0);
     out
-}
-
-fn node_index(model: &FeModel) -> HashMap<u64, usize> {
-    model
-        .nodes
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.id, i))
-        .collect()
 }
 
 /// The slave nodes of contact `c` inside its master side's solids at `x`: (node index, the nearest

@@ -3,7 +3,7 @@
 //! together only if they lie on the axis of the motion that separates their bones, so every pose is
 //! checked with PRIMER's tolerances, and drifting pairs can be merged again.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
 use serde::Serialize;
 
@@ -34,12 +34,7 @@ pub fn joint_pairs(
     bone: &[Option<u32>],
     declared: &[(u64, u64)],
 ) -> Vec<NodePair> {
-    let index: HashMap<u64, usize> = model
-        .nodes
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.id, i))
-        .collect();
+    let index = model.node_index();
     let mut pairs: Vec<NodePair> = declared
         .iter()
         .filter_map(|(x, y)| Some((*index.get(x)?, *index.get(y)?)))
@@ -50,24 +45,7 @@ pub fn joint_pairs(
         .collect();
     // Only nodes of bone parts: a segment may also carry rigid soft tissue (a joint space riding
     // on its bone) whose nodes lie on the other bone without being tied to it.
-    let bone_part: std::collections::HashSet<u64> = model
-        .parts
-        .iter()
-        .filter(|p| p.kind == crate::model::PartKind::Bone)
-        .map(|p| p.id)
-        .collect();
-    let mut on_bone = vec![false; model.nodes.len()];
-    for e in model
-        .elements
-        .iter()
-        .filter(|e| bone_part.contains(&e.part))
-    {
-        for id in e.node_ids() {
-            if let Some(&i) = index.get(id) {
-                on_bone[i] = true;
-            }
-        }
-    }
+    let on_bone = model.bone_part_nodes(&index);
     let mut at: BTreeMap<[u64; 3], Vec<usize>> = BTreeMap::new();
     for (i, n) in model.nodes.iter().enumerate() {
         if on_bone[i] && bone.get(i).copied().flatten().is_some() {

@@ -13,7 +13,7 @@
 use std::collections::HashMap;
 
 use crate::body::{hex_scaled_jacobian, hex_tangle, HEX_EDGES as EDGES};
-use crate::model::{ElementKind, FeModel, PartKind};
+use crate::model::{ElementKind, FeModel};
 
 /// What [`untangle`] did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -86,12 +86,7 @@ pub fn untangle_model_sliding(
             _ => {}
         }
     }
-    let movable: Vec<bool> = (0..model.nodes.len())
-        .map(|i| {
-            bone.get(i).is_some_and(Option::is_none)
-                && region_of.get(i).is_some_and(Option::is_some)
-        })
-        .collect();
+    let movable = soft_region_nodes(model, bone, region_of);
     // The skin's nodes slide in its tangent plane (the area-weighted normal of their shells where
     // they are posed), so the surface keeps its place to second order.
     let mut normal = vec![[0.0; 3]; model.nodes.len()];
@@ -161,32 +156,13 @@ pub fn refine_positions(
     target: f64,
 ) -> RefineReport {
     let contacts = crate::io::keyword::contact_sides(model);
-    let movable: Vec<bool> = (0..model.nodes.len())
-        .map(|i| {
-            bone.get(i).is_some_and(Option::is_none)
-                && region_of.get(i).is_some_and(Option::is_some)
-        })
-        .collect();
     // Rigid tissue that is no bone (a joint space riding on its bone) may be moved out too: it is
     // flesh in the deck, rigid only for the blend.
-    let index: HashMap<u64, usize> = model
-        .nodes
-        .iter()
+    let on_bone = model.bone_part_nodes(&model.node_index());
+    let push_movable: Vec<bool> = soft_region_nodes(model, bone, region_of)
+        .into_iter()
         .enumerate()
-        .map(|(i, n)| (n.id, i))
-        .collect();
-    let mut on_bone = vec![false; model.nodes.len()];
-    for e in &model.elements {
-        if model.part(e.part).is_some_and(|p| p.kind == PartKind::Bone) {
-            for id in e.node_ids() {
-                if let Some(&i) = index.get(id) {
-                    on_bone[i] = true;
-                }
-            }
-        }
-    }
-    let push_movable: Vec<bool> = (0..model.nodes.len())
-        .map(|i| movable[i] || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
+        .map(|(i, soft)| soft || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
         .collect();
     let pushed = crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL);
     let untangle = untangle_model_sliding(model, bone, region_of, x, target, &pushed);
@@ -194,6 +170,20 @@ pub fn refine_positions(
         pushed_out: pushed.len(),
         untangle,
     }
+}
+
+/// Per node: soft tissue of a joint region (`bone` has no segment for it, `region_of` a region).
+fn soft_region_nodes(
+    model: &FeModel,
+    bone: &[Option<u32>],
+    region_of: &[Option<u32>],
+) -> Vec<bool> {
+    (0..model.nodes.len())
+        .map(|i| {
+            bone.get(i).is_some_and(Option::is_none)
+                && region_of.get(i).is_some_and(Option::is_some)
+        })
+        .collect()
 }
 
 /// Hex faces by local nodes, in the order the groups are tried (the model's faces of
