@@ -1367,6 +1367,39 @@ mod on_the_reference_body {
         hex_sjs(model, x).iter().filter(|&&q| q <= 0.0).count()
     }
 
+    /// Elbow flexion 90 deg, stepped: the untangling alone leaves two hexes of the flesh at the
+    /// elbow pit below a scaled Jacobian of 0.2 (0.16, measured); with the tissue around them
+    /// relaxed first (an elastic energy against the rest shape, `smoothing::relax`) the refinement
+    /// leaves none, the whole model at 0.2 or more, and no bone node moves.
+    #[test]
+    fn relaxing_the_tissue_first_takes_elbow_flexion_to_90_deg() {
+        let b = standard();
+        let (catalog, binding, _) = setup();
+        let options = PrepareOptions::default();
+        let p = Positioner::prepare(&catalog, &b.model, &binding, &options).expect("prepares");
+        let posture = Posture::new().with("elbow_r.flexion", 90.0);
+        let steps = repose::smoothing::steps_for(&posture, 10.0);
+        let mut x = p
+            .pose_stepped(&posture, Blend::Kriging, steps, &options)
+            .expect("poses");
+        let before = x.clone();
+        let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+        assert!(q.relaxed, "{q:?}");
+        assert_eq!(
+            (q.untangle.inverted_after, q.untangle.below_after),
+            (0, 0),
+            "{q:?}"
+        );
+        let worst = hex_sjs(&b.model, &x)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+        let on_bone = b.model.bone_part_nodes(&b.model.node_index());
+        for (i, (a, z)) in before.iter().zip(&x).enumerate() {
+            assert!(a == z || !on_bone[i], "bone node {i} moved");
+        }
+    }
+
     /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
     /// forward kinematics puts them, and at 100 deg of knee flexion (the goal) the soft
     /// tissue inverts far fewer hexes than in one step; the refinement then moves the lining out of

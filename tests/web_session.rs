@@ -370,6 +370,7 @@ fn refine_is_stepped_posing_and_untangling_and_adopting_checks_its_input() {
     let r = refine_positions(&model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
     assert_eq!(summary["inverted_after"], r.untangle.inverted_after);
     assert_eq!(summary["pushed_out"], r.pushed_out);
+    assert_eq!(summary["relaxed"], r.relaxed);
     let direct: Vec<f64> = x.iter().flatten().copied().collect();
     assert_eq!(flat, direct);
     // Without the page's table it prepares again, to the same answer.

@@ -310,7 +310,8 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         let q = refine_positions(&loaded.model, bone, region_of, &mut after, UNTANGLE_TARGET);
         let r = &q.untangle;
         println!(
-            "untangled: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}",
+            "untangled{}: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}",
+            if q.relaxed { " (the tissue around the bad hexes relaxed first)" } else { "" },
             q.pushed_out, r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after
         );
     }

@@ -6,6 +6,7 @@ mod kriging;
 mod pairs;
 mod positioner;
 mod prepare;
+mod relax;
 mod rotational;
 mod table;
 mod untangle;
@@ -19,6 +20,7 @@ pub use prepare::{
     home_segments, prepare, prepare_with_progress, rigid_table, PrepareError, PrepareOptions,
     Prepared, Region, RegionSetup,
 };
+pub use relax::{relax, RelaxReport};
 pub use rotational::{pose_rotation_aware, RegionFrame};
 pub use table::{Affine, BlendTable, PoseError, Term, IDENTITY};
 pub use untangle::{

@@ -7,8 +7,8 @@
 //! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one).
 //! Bones and other fixed nodes stay; a node given a plane (the skin's nodes in their tangent
 //! plane, nodes just moved out of a bone on its surface) slides in it. No edge may shrink below a
-//! fifth of its length before untangling, so elements cannot collapse. Sweeps repeat while
-//! anything improves.
+//! fifth of its length before untangling, so elements cannot collapse, and no move may invert a hex
+//! that is not inverted. Sweeps repeat while anything improves.
 
 use std::collections::HashMap;
 
@@ -53,6 +53,30 @@ pub fn untangle_model_sliding(
     target: f64,
     planes: &[(usize, [f64; 3])],
 ) -> UntangleReport {
+    let Setup {
+        hexes,
+        movable,
+        slide,
+    } = setup(model, bone, region_of, x, planes);
+    untangle_sliding(x, &hexes, &movable, &slide, target, 200)
+}
+
+/// The untangling's setup: the model's hex8 elements (node indices), which nodes may move (the
+/// soft tissue of the joint regions and the nodes of `planes`) and the plane each moving node
+/// slides in (the skin's tangent plane for shell nodes, `planes` for theirs).
+struct Setup {
+    hexes: Vec<[u32; 8]>,
+    movable: Vec<bool>,
+    slide: Vec<Option<[f64; 3]>>,
+}
+
+fn setup(
+    model: &FeModel,
+    bone: &[Option<u32>],
+    region_of: &[Option<u32>],
+    x: &[[f64; 3]],
+    planes: &[(usize, [f64; 3])],
+) -> Setup {
     let index: HashMap<u64, u32> = model
         .nodes
         .iter()
@@ -128,7 +152,11 @@ pub fn untangle_model_sliding(
             movable[v] = true;
         }
     }
-    untangle_sliding(x, &hexes, &movable, &slide, target, 200)
+    Setup {
+        hexes,
+        movable,
+        slide,
+    }
 }
 
 /// Tolerance of [`refine_positions`]' contact check, mm: nodes less deep stay where they are.
@@ -140,6 +168,8 @@ pub struct RefineReport {
     /// Soft-tissue nodes moved out of the solids of a contact's master side (each counted once
     /// per pass).
     pub pushed_out: usize,
+    /// Whether the relaxed tissue was kept (see [`refine_positions`]).
+    pub relaxed: bool,
     pub untangle: UntangleReport,
 }
 
@@ -148,6 +178,11 @@ pub struct RefineReport {
 /// its bone) that lie inside the solids of the master side of one of the model's contacts (a lining
 /// kriged into the bone it slides on, the knee's joint space sunk into the condyles) move out onto
 /// its surface, then the model is untangled, those nodes sliding in the surface's tangent plane.
+/// The untangling runs twice, on the pose and on the pose relaxed first ([`super::relax`]: the
+/// soft tissue within three hex neighbourhoods of the hexes below `target` relaxed against its rest
+/// shape, then moved out of the bones again), and the better result is kept: fewer inverted hexes,
+/// then fewer below `target`, then the higher least scaled Jacobian (natively the two run side by
+/// side).
 pub fn refine_positions(
     model: &FeModel,
     bone: &[Option<u32>],
@@ -165,11 +200,123 @@ pub fn refine_positions(
         .map(|(i, soft)| soft || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
         .collect();
     let pushed = crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL);
-    let untangle = untangle_model_sliding(model, bone, region_of, x, target, &pushed);
+    // Two ways from here, the better kept: untangle at once, or relax the tissue around the bad
+    // hexes first (tissue squeezed into a bend flows out of it; but the relaxed state can leave
+    // the untangling less to work with). Natively they run side by side.
+    let mut relaxed = x.to_vec();
+    let direct = |x: &mut [[f64; 3]]| {
+        let r = untangle_model_sliding(model, bone, region_of, x, target, &pushed);
+        (r, pushed.len())
+    };
+    let after_relax = |x: &mut [[f64; 3]]| {
+        let Setup {
+            hexes,
+            movable,
+            slide,
+        } = setup(model, bone, region_of, x, &pushed);
+        let active = near_bad(x, &hexes, &movable, target, RELAX_RINGS);
+        let rest: Vec<[f64; 3]> = model.nodes.iter().map(|n| n.pos).collect();
+        super::relax::relax(x, &rest, &hexes, &active, &slide);
+        // The relaxation knows no contact: what it put inside a bone moves out again.
+        let mut planes = pushed.clone();
+        for q in crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL) {
+            match planes.iter_mut().find(|p| p.0 == q.0) {
+                Some(p) => *p = q,
+                None => planes.push(q),
+            }
+        }
+        let r = untangle_model_sliding(model, bone, region_of, x, target, &planes);
+        (r, planes.len())
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    let ((a, pa), (b, pb)) = rayon::join(|| direct(x), || after_relax(&mut relaxed));
+    #[cfg(target_arch = "wasm32")]
+    let ((a, pa), (b, pb)) = (direct(x), after_relax(&mut relaxed));
+    let min_sj = |x: &[[f64; 3]]| {
+        let index = model.node_index();
+        model
+            .elements
+            .iter()
+            .filter(|e| e.kind == ElementKind::Hex8)
+            .filter_map(|e| {
+                let ids = e.node_ids();
+                let p: Option<Vec<[f64; 3]>> =
+                    ids.iter().map(|id| index.get(id).map(|&i| x[i])).collect();
+                <[[f64; 3]; 8]>::try_from(p?).ok()
+            })
+            .map(|p| hex_scaled_jacobian(&p))
+            .fold(
+                f64::INFINITY,
+                |m, q| if q.is_nan() { -1.0 } else { m.min(q) },
+            )
+    };
+    let score = |r: &UntangleReport, x: &[[f64; 3]]| (r.inverted_after, r.below_after, -min_sj(x));
+    let take_relaxed = score(&b, &relaxed) < score(&a, x);
+    if take_relaxed {
+        x.copy_from_slice(&relaxed);
+    }
+    let (untangle, pushed_out) = if take_relaxed { (b, pb) } else { (a, pa) };
     RefineReport {
-        pushed_out: pushed.len(),
+        pushed_out,
+        relaxed: take_relaxed,
         untangle,
     }
+}
+
+/// Hex neighbourhoods around the bad hexes that [`refine_positions`] relaxes.
+const RELAX_RINGS: usize = 3;
+
+/// The movable nodes of the hexes within `rings` hex neighbourhoods (sharing a node) of a hex
+/// below `target`.
+fn near_bad(
+    x: &[[f64; 3]],
+    hexes: &[[u32; 8]],
+    movable: &[bool],
+    target: f64,
+    rings: usize,
+) -> Vec<bool> {
+    let n = x.len();
+    let mut node_hexes: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (h, hex) in hexes.iter().enumerate() {
+        for &v in hex {
+            node_hexes[v as usize].push(h as u32);
+        }
+    }
+    let mut mark = vec![false; hexes.len()];
+    let mut front: Vec<usize> = (0..hexes.len())
+        .filter(|&h| {
+            hexes[h].iter().all(|&v| (v as usize) < n) && {
+                let q = hex_scaled_jacobian(&hexes[h].map(|v| x[v as usize]));
+                q.is_nan() || q < target
+            }
+        })
+        .collect();
+    for &h in &front {
+        mark[h] = true;
+    }
+    for _ in 0..rings {
+        let mut next = Vec::new();
+        for &h in &front {
+            for &v in &hexes[h] {
+                for &k in &node_hexes[v as usize] {
+                    if !mark[k as usize] {
+                        mark[k as usize] = true;
+                        next.push(k as usize);
+                    }
+                }
+            }
+        }
+        front = next;
+    }
+    let mut active = vec![false; n];
+    for (h, hex) in hexes.iter().enumerate() {
+        if mark[h] {
+            for &v in hex {
+                active[v as usize] = movable[v as usize];
+            }
+        }
+    }
+    active
 }
 
 /// Per node: soft tissue of a joint region (`bone` has no segment for it, `region_of` a region).
@@ -238,9 +385,19 @@ impl Mesh<'_> {
     /// The sum of the untangling measures (see [`hex_tangle`]: 0 when every corner reaches the
     /// target, more negative the worse) of `hs`; `None` when an edge at a node of `group` is
     /// shorter than allowed.
-    fn tangle(&self, x: &[[f64; 3]], group: &[usize], hs: &[u32], target: f64) -> Option<f64> {
+    fn tangle(
+        &self,
+        x: &[[f64; 3]],
+        group: &[usize],
+        hs: &[u32],
+        target: f64,
+        upright: &[bool],
+    ) -> Option<f64> {
         let mut tangle = 0.0;
-        for &h in hs {
+        for (k, &h) in hs.iter().enumerate() {
+            if upright[k] && self.sj(x, h) <= 0.0 {
+                return None;
+            }
             let hex = &self.hexes[h as usize];
             for e in EDGES {
                 let (a, b) = (hex[e[0]] as usize, hex[e[1]] as usize);
@@ -259,7 +416,9 @@ impl Mesh<'_> {
     /// shrinking step while the untangling measure of their hexes improves. Whether it moved.
     fn search(&self, x: &mut [[f64; 3]], group: &[usize], target: f64, dirs: &[[f64; 3]]) -> bool {
         let hs = self.hexes_at(group);
-        let Some(mut q) = self.tangle(x, group, &hs, target) else {
+        // No move may invert a hex that is not inverted.
+        let upright: Vec<bool> = hs.iter().map(|&h| self.sj(x, h) > 0.0).collect();
+        let Some(mut q) = self.tangle(x, group, &hs, target, &upright) else {
             return false;
         };
         if q >= 0.0 {
@@ -298,7 +457,7 @@ impl Mesh<'_> {
                     offset[2] + step * d[2],
                 ];
                 place(x, o);
-                let Some(qn) = self.tangle(x, group, &hs, target) else {
+                let Some(qn) = self.tangle(x, group, &hs, target, &upright) else {
                     continue;
                 };
                 if qn > q + 1e-12 && best.is_none_or(|(bq, _)| qn > bq) {
@@ -553,6 +712,29 @@ mod tests {
         );
         assert_eq!(x[21][2], 2.2);
         assert_eq!(x[22], [2.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn no_move_inverts_a_hex_that_was_not() {
+        let (mut x, hexes, movable) = block();
+        // Every interior node thrown about: some hexes inverted, the rest poor.
+        for (v, p) in x.iter_mut().enumerate() {
+            if movable[v] {
+                let t = v as f64;
+                // (A state in which, without the rule, the untangling inverts a hex.)
+                p[0] += (5.07 * 1.7 * t).sin();
+                p[1] += (5.07 * 2.3 * t).cos();
+                p[2] += (5.07 * 0.9 * t).sin();
+            }
+        }
+        let sj = |x: &[[f64; 3]], h: usize| hex_scaled_jacobian(&hexes[h].map(|v| x[v as usize]));
+        let upright: Vec<bool> = (0..hexes.len()).map(|h| sj(&x, h) > 0.0).collect();
+        assert!(upright.iter().any(|&u| !u) && upright.iter().any(|&u| u));
+        let r = untangle(&mut x, &hexes, &movable, 0.2, 20);
+        assert!(r.moved > 0, "{r:?}");
+        for (h, &u) in upright.iter().enumerate() {
+            assert!(!u || sj(&x, h) > 0.0, "hex {h} inverted by the untangling");
+        }
     }
 
     #[test]

@@ -173,7 +173,7 @@ pub const REFINE_TARGET: f64 = 0.2;
 /// steps of at most `max_step_deg` with the tissue re-kriged at each, then untangled, exactly as
 /// `repose pose --stepped DEG --untangle [--rotation-aware]`. `prepared` is the blend table the page
 /// holds (prepared again here when absent or refused). Returns the positions (x, y, z per node)
-/// and a JSON summary `{steps, pushed_out, moved, below_before, below_after, inverted_before,
+/// and a JSON summary `{steps, pushed_out, relaxed, moved, below_before, below_after, inverted_before,
 /// inverted_after}`.
 #[allow(clippy::too_many_arguments)]
 pub fn refine_model(
@@ -224,6 +224,7 @@ pub fn refine_model(
     let summary = json!({
         "steps": steps,
         "pushed_out": q.pushed_out,
+        "relaxed": q.relaxed,
         "moved": r.moved,
         "below_before": r.below_before,
         "below_after": r.below_after,
