@@ -43,12 +43,42 @@ pub struct RelaxReport {
     pub iterations: usize,
 }
 
+/// `χ(d, ε) = (d + sqrt(ε² + d²)) / 2`, without the cancellation for negative d.
 fn chi(d: f64, eps: f64) -> f64 {
-    0.5 * (d + (eps * eps + d * d).sqrt())
+    let s = (eps * eps + d * d).sqrt();
+    if d >= 0.0 {
+        0.5 * (d + s)
+    } else {
+        0.5 * eps * eps / (s - d)
+    }
 }
 
+/// dχ/dd.
 fn chi_d(d: f64, eps: f64) -> f64 {
-    0.5 * (1.0 + d / (eps * eps + d * d).sqrt())
+    let s = (eps * eps + d * d).sqrt();
+    if d >= 0.0 {
+        0.5 * (1.0 + d / s)
+    } else {
+        0.5 * eps * eps / (s * (s - d))
+    }
+}
+
+/// The cube root of `c > 0` by Newton's method from an exponent-based first guess: only IEEE
+/// arithmetic, so native and wasm32 builds give the same bits (the platforms' `cbrt` and `powf`
+/// need not), and the page's refinement equals the command line's. 0 for `c <= 0`.
+fn cbrt(c: f64) -> f64 {
+    if c.is_nan() || c <= 0.0 {
+        return 0.0;
+    }
+    if !c.is_normal() || c.is_infinite() {
+        return c.cbrt();
+    }
+    // A third of the exponent: within a few per cent of the root.
+    let mut y = f64::from_bits(c.to_bits() / 3 + 0x2a9f_7893_782d_a1ce);
+    for _ in 0..6 {
+        y -= (y - c / (y * y)) / 3.0;
+    }
+    y
 }
 
 /// One value per variable.
@@ -160,7 +190,8 @@ impl Problem {
             let d = j.determinant();
             min_det = min_det.min(d);
             let c = chi(d, eps);
-            let c23 = c.powf(2.0 / 3.0);
+            let c13 = cbrt(c);
+            let c23 = c13 * c13;
             let tr = j.norm_squared();
             let f = tr / c23;
             let v = (d * d + 1.0) / c;
@@ -430,6 +461,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_cube_root_is_exact_to_rounding() {
+        for &c in &[
+            1e-300, 1e-20, 1e-10, 0.001, 0.3, 1.0, 2.0, 8.0, 27.0, 1e5, 1e200,
+        ] {
+            let r = cbrt(c);
+            assert!((r - c.cbrt()).abs() <= 4.0 * f64::EPSILON * r, "{c}: {r}");
+        }
+        assert_eq!(cbrt(0.0), 0.0);
+        assert_eq!(cbrt(-1.0), 0.0);
+        assert_eq!(cbrt(8.0), 2.0);
     }
 
     #[test]

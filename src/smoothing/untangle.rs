@@ -232,26 +232,41 @@ pub fn refine_positions(
     let ((a, pa), (b, pb)) = rayon::join(|| direct(x), || after_relax(&mut relaxed));
     #[cfg(target_arch = "wasm32")]
     let ((a, pa), (b, pb)) = (direct(x), after_relax(&mut relaxed));
-    let min_sj = |x: &[[f64; 3]]| {
-        let index = model.node_index();
-        model
-            .elements
-            .iter()
-            .filter(|e| e.kind == ElementKind::Hex8)
-            .filter_map(|e| {
-                let ids = e.node_ids();
-                let p: Option<Vec<[f64; 3]>> =
-                    ids.iter().map(|id| index.get(id).map(|&i| x[i])).collect();
-                <[[f64; 3]; 8]>::try_from(p?).ok()
-            })
-            .map(|p| hex_scaled_jacobian(&p))
-            .fold(
-                f64::INFINITY,
-                |m, q| if q.is_nan() { -1.0 } else { m.min(q) },
-            )
+    // The score of a result: inverted elements (hexes and the skin's shells), then hexes below
+    // `target`, then the least hex scaled Jacobian, over the whole model.
+    let index = model.node_index();
+    let score = |x: &[[f64; 3]]| {
+        let (mut inverted, mut below, mut worst) = (0usize, 0usize, f64::INFINITY);
+        for e in &model.elements {
+            let p: Option<Vec<[f64; 3]>> = e
+                .node_ids()
+                .iter()
+                .map(|id| index.get(id).map(|&i| x[i]))
+                .collect();
+            let Some(p) = p else { continue };
+            let sj = match e.kind {
+                ElementKind::Hex8 => match <[[f64; 3]; 8]>::try_from(p) {
+                    Ok(p) => hex_scaled_jacobian(&p),
+                    Err(_) => continue,
+                },
+                ElementKind::Quad4 | ElementKind::Tri3 => {
+                    match crate::quality::element_quality(e.kind, &p) {
+                        Ok(q) => q.scaled_jacobian,
+                        Err(_) => continue,
+                    }
+                }
+                _ => continue,
+            };
+            let sj = if sj.is_nan() { -1.0 } else { sj };
+            inverted += usize::from(sj <= 0.0);
+            if e.kind == ElementKind::Hex8 {
+                below += usize::from(sj < target);
+                worst = worst.min(sj);
+            }
+        }
+        (inverted, below, -worst)
     };
-    let score = |r: &UntangleReport, x: &[[f64; 3]]| (r.inverted_after, r.below_after, -min_sj(x));
-    let take_relaxed = score(&b, &relaxed) < score(&a, x);
+    let take_relaxed = score(&relaxed) < score(x);
     if take_relaxed {
         x.copy_from_slice(&relaxed);
     }
