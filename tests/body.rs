@@ -1367,6 +1367,60 @@ mod on_the_reference_body {
         hex_sjs(model, x).iter().filter(|&&q| q <= 0.0).count()
     }
 
+    /// The femoral and humeral heads are whole: every hex centred in the head's sphere (24 and
+    /// 22 mm about the joint's centre) is bone of the head. Before builder revision 7 the pelvis,
+    /// placed first, took or kept flesh in the femoral head's sphere under the acetabular roof (the
+    /// head's surface 15 mm above the centre there), and the head turned like a cam under its joint
+    /// space, pressing it onto the pelvis at 40 deg of flexion.
+    #[test]
+    fn the_femoral_and_humeral_heads_are_whole() {
+        let b = standard();
+        let (catalog, binding, _) = setup();
+        let p = Positioner::prepare(&catalog, &b.model, &binding, &PrepareOptions::default())
+            .expect("prepares");
+        let index = b.model.node_index();
+        let title: HashMap<u64, &str> = b
+            .model
+            .parts
+            .iter()
+            .map(|p| (p.id, p.title.as_str()))
+            .collect();
+        for (bone, motion, radius) in [
+            ("femur_r", "hip_r.flexion", 24.0),
+            ("femur_l", "hip_l.flexion", 24.0),
+            ("humerus_r", "shoulder_r.flexion", 22.0),
+            ("humerus_l", "shoulder_l.flexion", 22.0),
+        ] {
+            let c = p.skeleton.axis(motion).expect("axis").point;
+            let mut inside = 0;
+            for e in b
+                .model
+                .elements
+                .iter()
+                .filter(|e| e.kind == ElementKind::Hex8)
+            {
+                let mut m = [0.0; 3];
+                for id in e.node_ids() {
+                    let q = b.model.nodes[index[id]].pos;
+                    for k in 0..3 {
+                        m[k] += q[k] / 8.0;
+                    }
+                }
+                let r = ((m[0] - c.x).powi(2) + (m[1] - c.y).powi(2) + (m[2] - c.z).powi(2)).sqrt();
+                // A hair inside the sphere: the fitted centre is not exactly the rig's.
+                if r <= radius - 1.0 {
+                    inside += 1;
+                    assert_eq!(
+                        title[&e.part], bone,
+                        "element {} is {r:.1} mm from the centre",
+                        e.id
+                    );
+                }
+            }
+            assert!(inside > 20, "{bone}: {inside} hexes in its head");
+        }
+    }
+
     /// Elbow flexion 90 deg, stepped: the untangling alone leaves two hexes of the flesh at the
     /// elbow pit below a scaled Jacobian of 0.2 (0.16, measured); with the tissue around them
     /// relaxed first (an elastic energy against the rest shape, `smoothing::relax`) the refinement

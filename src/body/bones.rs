@@ -611,6 +611,25 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                 .all(|&dd| d.neighbour(c, dd).is_some_and(|n| occ[n]))
     };
     let segment_of: Vec<&str> = bones.iter().map(|b| b.segment.as_str()).collect();
+    // The ball joints' heads (the femur's and humerus's spheres) are theirs against the bones placed
+    // before them: a bone keeps a cell from the cells inside another's sphere as from its cells,
+    // so a head stays round and its socket keeps the cell of flesh from it instead (placed first,
+    // the pelvis would cut the femoral head's top flat under the acetabular roof).
+    let mut reserved = vec![FLESH; occ.len()];
+    for (bi, bone) in bones.iter().enumerate() {
+        let ball = ["femur", "humerus"]
+            .iter()
+            .any(|t| bone.segment.starts_with(t));
+        if let (true, Shape::Capsules(caps)) = (ball, &bone.shape) {
+            for c in caps.iter().filter(|c| c.a == c.b) {
+                for (cell, r) in reserved.iter_mut().enumerate() {
+                    if occ[cell] && *r == FLESH && dist(d.cell_centre(cell), c.a) <= c.r {
+                        *r = bi as u16;
+                    }
+                }
+            }
+        }
+    }
     // Candidate cells near any capsule: scan the bounding box of each shape.
     for (bi, bone) in bones.iter().enumerate() {
         let free = |c: usize, cell_bone: &[u16]| -> bool {
@@ -620,7 +639,9 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                 .all(|&dd| {
                     d.neighbour(c, dd).is_none_or(|n| {
                         let b = cell_bone[n];
-                        b == FLESH || segment_of[b as usize] == bone.segment
+                        let r = reserved[n];
+                        (b == FLESH || segment_of[b as usize] == bone.segment)
+                            && (r == FLESH || segment_of[r as usize] == bone.segment)
                     })
                 })
         };
