@@ -1367,13 +1367,13 @@ mod on_the_reference_body {
         hex_sjs(model, x).iter().filter(|&&q| q <= 0.0).count()
     }
 
-    /// The femoral and humeral heads are whole: every hex centred in the head's sphere (24 and
-    /// 22 mm about the joint's centre) is bone of the head. Before builder revision 7 the pelvis,
+    /// The femoral heads are whole: every hex centred in the head's sphere (24 mm about the hip's
+    /// centre) is bone of the femur. Before builder revision 7 the pelvis,
     /// placed first, took or kept flesh in the femoral head's sphere under the acetabular roof (the
     /// head's surface 15 mm above the centre there), and the head turned like a cam under its joint
     /// space, pressing it onto the pelvis at 40 deg of flexion.
     #[test]
-    fn the_femoral_and_humeral_heads_are_whole() {
+    fn the_femoral_heads_are_whole() {
         let b = standard();
         let (catalog, binding, _) = setup();
         let p = Positioner::prepare(&catalog, &b.model, &binding, &PrepareOptions::default())
@@ -1388,8 +1388,6 @@ mod on_the_reference_body {
         for (bone, motion, radius) in [
             ("femur_r", "hip_r.flexion", 24.0),
             ("femur_l", "hip_l.flexion", 24.0),
-            ("humerus_r", "shoulder_r.flexion", 22.0),
-            ("humerus_l", "shoulder_l.flexion", 22.0),
         ] {
             let c = p.skeleton.axis(motion).expect("axis").point;
             let mut inside = 0;

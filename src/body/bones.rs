@@ -611,16 +611,18 @@ pub fn place(core: &Core, joints: &Joints, d: &Domain) -> Result<Placed, BodyErr
                 .all(|&dd| d.neighbour(c, dd).is_some_and(|n| occ[n]))
     };
     let segment_of: Vec<&str> = bones.iter().map(|b| b.segment.as_str()).collect();
-    // The ball joints' heads (the femur's and humerus's spheres) are theirs against the bones placed
-    // before them: a bone keeps a cell from the cells inside another's sphere as from its cells,
-    // so a head stays round and its socket keeps the cell of flesh from it instead (placed first,
-    // the pelvis would cut the femoral head's top flat under the acetabular roof).
+    // The femoral heads (the femurs' spheres) are theirs against the bones placed before them: a
+    // bone keeps a cell from the cells inside another's head sphere as from its cells, so the head
+    // stays round and its socket keeps the cell of flesh from it instead (placed first, the pelvis
+    // cut the femoral head flat under the acetabular roof, and the head turned like a cam under its
+    // joint space). Not the humeral heads: kept whole against the trunk skeleton, the shoulder's
+    // motions measured 10 deg lower in three directions of four (docs/reference-body.md).
     let mut reserved = vec![FLESH; occ.len()];
     for (bi, bone) in bones.iter().enumerate() {
-        let ball = ["femur", "humerus"]
-            .iter()
-            .any(|t| bone.segment.starts_with(t));
-        if let (true, Shape::Capsules(caps)) = (ball, &bone.shape) {
+        if !bone.segment.starts_with("femur") {
+            continue;
+        }
+        if let Shape::Capsules(caps) = &bone.shape {
             for c in caps.iter().filter(|c| c.a == c.b) {
                 for (cell, r) in reserved.iter_mut().enumerate() {
                     if occ[cell] && *r == FLESH && dist(d.cell_centre(cell), c.a) <= c.r {
