@@ -8,17 +8,8 @@ use super::grid::Domain;
 use super::surface::Surface;
 use crate::model::{ElementKind, FeModel};
 
-/// Verdict's corner edge triples of a hex (node order as in LS-DYNA and Exodus).
-const CORNERS: [[usize; 4]; 8] = [
-    [0, 1, 3, 4],
-    [1, 2, 0, 5],
-    [2, 3, 1, 6],
-    [3, 0, 2, 7],
-    [4, 7, 5, 0],
-    [5, 4, 6, 1],
-    [6, 5, 7, 2],
-    [7, 6, 4, 3],
-];
+// Verdict's corner edge triples of a hex: each corner, then its three edge neighbours.
+use crate::quality::HEX_CORNERS as CORNERS;
 
 pub const HEX_EDGES: [[usize; 2]; 12] = [
     [0, 1],

@@ -17,6 +17,7 @@ pub mod timestep;
 mod verdict;
 
 pub use hex_batch::hex_qualities;
+pub(crate) use hex_corners::HEX_CORNERS;
 pub use metrics::{element_quality, ElementQuality, Metric, PENTA6_TO_VTK_WEDGE};
 pub use penetration::{penetrations, push_out, Penetration};
 pub use report::{

@@ -15,17 +15,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-/// Verdict's corner edge triples of a hex, as in [`crate::body::hex_scaled_jacobian`].
-const CORNERS: [[usize; 4]; 8] = [
-    [0, 1, 3, 4],
-    [1, 2, 0, 5],
-    [2, 3, 1, 6],
-    [3, 0, 2, 7],
-    [4, 7, 5, 0],
-    [5, 4, 6, 1],
-    [6, 5, 7, 2],
-    [7, 6, 4, 3],
-];
+// Verdict's corner edge triples of a hex: each corner, then its three edge neighbours.
+use crate::quality::HEX_CORNERS as CORNERS;
 
 /// Weight of the volume term against the shape term.
 const THETA: f64 = 0.5;
@@ -388,40 +379,11 @@ pub fn relax(
 mod tests {
     use super::*;
 
-    /// A 3 x 3 x 3 block of unit hexes, node (i, j, k) at index i + 4 j + 16 k.
-    fn block() -> (Vec<[f64; 3]>, Vec<[u32; 8]>) {
-        let mut x = Vec::new();
-        for k in 0..4 {
-            for j in 0..4 {
-                for i in 0..4 {
-                    x.push([i as f64, j as f64, k as f64]);
-                }
-            }
-        }
-        let id = |i: u32, j: u32, k: u32| i + 4 * j + 16 * k;
-        let mut hexes = Vec::new();
-        for k in 0..3 {
-            for j in 0..3 {
-                for i in 0..3 {
-                    hexes.push([
-                        id(i, j, k),
-                        id(i + 1, j, k),
-                        id(i + 1, j + 1, k),
-                        id(i, j + 1, k),
-                        id(i, j, k + 1),
-                        id(i + 1, j, k + 1),
-                        id(i + 1, j + 1, k + 1),
-                        id(i, j + 1, k + 1),
-                    ]);
-                }
-            }
-        }
-        (x, hexes)
-    }
+    use crate::smoothing::untangle::tests::block;
 
     #[test]
     fn the_energys_gradient_matches_finite_differences() {
-        let (rest, hexes) = block();
+        let (rest, hexes, _) = block();
         let mut x = rest.clone();
         // A sheared, squeezed, partly inverted state.
         for (v, p) in x.iter_mut().enumerate() {
@@ -478,7 +440,7 @@ mod tests {
 
     #[test]
     fn a_rigid_motion_of_the_rest_shape_is_left_alone() {
-        let (rest, hexes) = block();
+        let (rest, hexes, _) = block();
         let (s, c) = 0.6f64.sin_cos();
         let moved: Vec<[f64; 3]> = rest
             .iter()
@@ -503,17 +465,11 @@ mod tests {
 
     #[test]
     fn an_inverted_inner_node_is_brought_back_and_the_boundary_stays() {
-        let (rest, hexes) = block();
+        let (rest, hexes, inner) = block();
         let mut x = rest.clone();
         // The inner node (1, 1, 1) pushed through the face below it, and (2, 2, 2) far off.
         x[21] = [1.2, 0.9, -0.4];
         x[42] = [2.3, 1.6, 3.3];
-        let inner: Vec<bool> = (0..x.len())
-            .map(|v| {
-                let (i, j, k) = (v % 4, (v / 4) % 4, v / 16);
-                (1..3).contains(&i) && (1..3).contains(&j) && (1..3).contains(&k)
-            })
-            .collect();
         let r = relax(&mut x, &rest, &hexes, &inner, &[]);
         assert!(r.inverted_corners_before > 0);
         assert_eq!(r.inverted_corners_after, 0);

@@ -180,9 +180,9 @@ pub struct RefineReport {
 /// its surface, then the model is untangled, those nodes sliding in the surface's tangent plane.
 /// The untangling runs twice, on the pose and on the pose relaxed first ([`super::relax`]: the
 /// soft tissue within three hex neighbourhoods of the hexes below `target` relaxed against its rest
-/// shape, then moved out of the bones again), and the better result is kept: fewer inverted hexes,
-/// then fewer below `target`, then the higher least scaled Jacobian (natively the two run side by
-/// side).
+/// shape, then moved out of the bones again), and the better result is kept: fewer inverted
+/// elements (hexes and the skin's shells), then fewer hexes below `target`, then the higher least
+/// scaled Jacobian (natively the two run side by side).
 pub fn refine_positions(
     model: &FeModel,
     bone: &[Option<u32>],
@@ -653,11 +653,12 @@ pub fn untangle_sliding(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    /// A 3x3x3 block of unit cubes whose 8 interior nodes are movable.
-    fn block() -> (Vec<[f64; 3]>, Vec<[u32; 8]>, Vec<bool>) {
+    /// A 3x3x3 block of unit cubes, node (i, j, k) at index i + 4 j + 16 k, whose 8 interior nodes
+    /// are movable.
+    pub(in crate::smoothing) fn block() -> (Vec<[f64; 3]>, Vec<[u32; 8]>, Vec<bool>) {
         let id = |i: usize, j: usize, k: usize| (k * 16 + j * 4 + i) as u32;
         let mut x = Vec::new();
         let mut movable = Vec::new();
