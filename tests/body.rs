@@ -1259,6 +1259,21 @@ mod on_the_reference_body {
         (catalog, binding, skeleton)
     }
 
+    /// The standard body's positioner (default options), prepared once for the tests that pose it.
+    fn positioner() -> &'static Positioner {
+        static P: OnceLock<Positioner> = OnceLock::new();
+        P.get_or_init(|| {
+            let (catalog, binding, _) = setup();
+            Positioner::prepare(
+                &catalog,
+                &standard().model,
+                &binding,
+                &PrepareOptions::default(),
+            )
+            .expect("prepares")
+        })
+    }
+
     #[test]
     fn every_motion_reads_back_within_a_tenth_of_a_degree() {
         let b = standard();
@@ -1306,16 +1321,15 @@ mod on_the_reference_body {
     #[test]
     fn the_positioner_poses_the_body_with_rigid_bones() {
         let b = standard();
-        let (catalog, binding, _) = setup();
-        let p = Positioner::prepare(&catalog, &b.model, &binding, &PrepareOptions::default())
-            .expect("prepares");
+        let (_, binding, _) = setup();
+        let p = positioner();
         let smoothed: usize = p.prepared.regions.iter().map(|r| r.nodes.len()).sum();
         assert!(smoothed > 1000, "{smoothed} region nodes");
         let posture = Posture::new()
             .with("knee_r.flexion", 30.0)
             .with("elbow_l.flexion", 40.0);
         let posed = p.pose(&posture).expect("poses");
-        assert_bones_rigid(&binding, &p, &posture, &posed, "");
+        assert_bones_rigid(&binding, p, &posture, &posed, "");
         let unchanged = p.pose(&Posture::new()).expect("poses");
         assert!(unchanged
             .iter()
@@ -1375,9 +1389,7 @@ mod on_the_reference_body {
     #[test]
     fn the_femoral_heads_are_whole() {
         let b = standard();
-        let (catalog, binding, _) = setup();
-        let p = Positioner::prepare(&catalog, &b.model, &binding, &PrepareOptions::default())
-            .expect("prepares");
+        let p = positioner();
         let index = b.model.node_index();
         let title: HashMap<u64, &str> = b
             .model
@@ -1426,9 +1438,8 @@ mod on_the_reference_body {
     #[test]
     fn relaxing_the_tissue_first_takes_elbow_flexion_to_90_deg() {
         let b = standard();
-        let (catalog, binding, _) = setup();
         let options = PrepareOptions::default();
-        let p = Positioner::prepare(&catalog, &b.model, &binding, &options).expect("prepares");
+        let p = positioner();
         let posture = Posture::new().with("elbow_r.flexion", 90.0);
         let steps = repose::smoothing::steps_for(&posture, 10.0);
         let mut x = p
@@ -1460,9 +1471,9 @@ mod on_the_reference_body {
     #[test]
     fn stepped_posing_and_untangling_reach_100_deg_of_knee_flexion() {
         let b = standard();
-        let (catalog, binding, _) = setup();
+        let (_, binding, _) = setup();
         let options = PrepareOptions::default();
-        let p = Positioner::prepare(&catalog, &b.model, &binding, &options).expect("prepares");
+        let p = positioner();
         let posture = Posture::new().with("knee_r.flexion", 100.0);
         let one = p.pose(&posture).expect("poses");
         assert_eq!(
@@ -1474,7 +1485,7 @@ mod on_the_reference_body {
         let mut stepped = p
             .pose_stepped(&posture, Blend::Kriging, 10, &options)
             .expect("poses");
-        assert_bones_rigid(&binding, &p, &posture, &stepped, " after 10 steps");
+        assert_bones_rigid(&binding, p, &posture, &stepped, " after 10 steps");
         let (n_one, n_stepped) = (inverted(&b.model, &one), inverted(&b.model, &stepped));
         assert!(
             n_stepped * 2 < n_one,

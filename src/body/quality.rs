@@ -30,19 +30,21 @@ fn det3(a: V3, b: V3, c: V3) -> f64 {
     dot(a, cross(b, c))
 }
 
-/// Verdict's hex scaled Jacobian: the least normalised Jacobian over the eight corners and the
-/// centre (1 for a cube, <= 0 for an inverted corner).
-pub fn hex_scaled_jacobian(p: &[V3; 8]) -> f64 {
-    let mut min = f64::INFINITY;
-    for c in CORNERS {
+/// The normalised Jacobians of a hex's eight corners (in [`CORNERS`] order) and of its centre, as
+/// Verdict takes them (-1 where an edge has no length).
+fn hex_jacobians(p: &[V3; 8]) -> ([f64; 8], f64) {
+    let corners = CORNERS.map(|c| {
         let o = p[c[0]];
         let a = sub(p[c[1]], o);
         let b = sub(p[c[2]], o);
         let e = sub(p[c[3]], o);
         let l = norm(a) * norm(b) * norm(e);
-        let j = if l > 0.0 { det3(a, b, e) / l } else { -1.0 };
-        min = min.min(j);
-    }
+        if l > 0.0 {
+            det3(a, b, e) / l
+        } else {
+            -1.0
+        }
+    });
     let s = |i: [usize; 4]| {
         let mut v = [0.0; 3];
         for k in i {
@@ -56,8 +58,18 @@ pub fn hex_scaled_jacobian(p: &[V3; 8]) -> f64 {
     let et = sub(s([2, 3, 7, 6]), s([0, 1, 5, 4]));
     let ze = sub(s([4, 5, 6, 7]), s([0, 1, 2, 3]));
     let l = norm(xi) * norm(et) * norm(ze);
-    let j = if l > 0.0 { det3(xi, et, ze) / l } else { -1.0 };
-    min.min(j)
+    let centre = if l > 0.0 { det3(xi, et, ze) / l } else { -1.0 };
+    (corners, centre)
+}
+
+/// Verdict's hex scaled Jacobian: the least normalised Jacobian over the eight corners and the
+/// centre (1 for a cube, <= 0 for an inverted corner).
+pub fn hex_scaled_jacobian(p: &[V3; 8]) -> f64 {
+    let (corners, centre) = hex_jacobians(p);
+    corners
+        .iter()
+        .fold(f64::INFINITY, |m, &j| m.min(j))
+        .min(centre)
 }
 
 /// Verdict's quad scaled Jacobian: the least corner area (the corner normal along the unit normal
@@ -89,17 +101,19 @@ pub fn quad_scaled_jacobian(p: &[V3; 4]) -> f64 {
 /// Untangling measure: the sum over the eight corners and the centre of min(0, normalised
 /// Jacobian - `target`) (0 for a hex whose corners all reach `target`, negative otherwise).
 pub fn hex_tangle(p: &[V3; 8], target: f64) -> f64 {
-    let mut sum = 0.0;
-    for c in CORNERS {
-        let o = p[c[0]];
-        let a = sub(p[c[1]], o);
-        let b = sub(p[c[2]], o);
-        let e = sub(p[c[3]], o);
-        let l = norm(a) * norm(b) * norm(e);
-        let j = if l > 0.0 { det3(a, b, e) / l } else { -1.0 };
-        sum += (j - target).min(0.0);
-    }
-    sum + (hex_scaled_jacobian(p) - target).min(0.0)
+    hex_tangle_and_sj(p, target).0
+}
+
+/// [`hex_tangle`] and [`hex_scaled_jacobian`] of one hex, its Jacobians taken once.
+pub fn hex_tangle_and_sj(p: &[V3; 8], target: f64) -> (f64, f64) {
+    let (corners, centre) = hex_jacobians(p);
+    let sj = corners
+        .iter()
+        .fold(f64::INFINITY, |m, &j| m.min(j))
+        .min(centre);
+    let tangle =
+        corners.iter().fold(0.0, |t, &j| t + (j - target).min(0.0)) + (sj - target).min(0.0);
+    (tangle, sj)
 }
 
 pub fn hex_min_edge(p: &[V3; 8]) -> f64 {

@@ -1,8 +1,9 @@
 //! Untangling after a pose, the way an engineer fixes the last bad elements of a positioned model
 //! by hand, automated: the soft-tissue nodes of hexes whose scaled Jacobian fell below a target
 //! move to where their hexes are untangled. The objective of a move is the sum over the hexes it
-//! touches of the untangling measure of [`hex_tangle`] (every corner's normalised Jacobian short of
-//! the target, summed: 0 when all reach it), so a move that spoils a good neighbour pays for it.
+//! touches of the untangling measure of [`crate::body::hex_tangle`] (every corner's normalised
+//! Jacobian short of the target, summed: 0 when all reach it), so a move that spoils a good
+//! neighbour pays for it.
 //! Moves are pattern searches (14 directions, shrinking step) of single nodes, then of the movable
 //! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one).
 //! Bones and other fixed nodes stay; a node given a plane (the skin's nodes in their tangent
@@ -12,7 +13,7 @@
 
 use std::collections::HashMap;
 
-use crate::body::{hex_scaled_jacobian, hex_tangle, HEX_EDGES as EDGES};
+use crate::body::{hex_scaled_jacobian, hex_tangle_and_sj, HEX_EDGES as EDGES};
 use crate::model::{ElementKind, FeModel};
 
 /// What [`untangle`] did.
@@ -53,109 +54,138 @@ pub fn untangle_model_sliding(
     target: f64,
     planes: &[(usize, [f64; 3])],
 ) -> UntangleReport {
-    let Setup {
-        hexes,
-        movable,
-        slide,
-    } = setup(model, bone, region_of, x, planes);
-    untangle_sliding(x, &hexes, &movable, &slide, target, 200)
+    let mesh = ModelMesh::new(model, &model.node_index(), bone, region_of);
+    mesh.untangle(x, target, planes)
 }
 
-/// The untangling's setup: the model's hex8 elements (node indices), which nodes may move (the
-/// soft tissue of the joint regions and the nodes of `planes`) and the plane each moving node
-/// slides in (the skin's tangent plane for shell nodes, `planes` for theirs).
-struct Setup {
+/// What the untangling needs of a model, by node index: its hex8 elements, its shells (the skin)
+/// and which nodes are the soft tissue of the joint regions. Elements whose node ids do not resolve
+/// are left out.
+struct ModelMesh {
     hexes: Vec<[u32; 8]>,
-    movable: Vec<bool>,
-    slide: Vec<Option<[f64; 3]>>,
+    shells: Vec<Vec<u32>>,
+    soft: Vec<bool>,
 }
 
-fn setup(
-    model: &FeModel,
-    bone: &[Option<u32>],
-    region_of: &[Option<u32>],
-    x: &[[f64; 3]],
-    planes: &[(usize, [f64; 3])],
-) -> Setup {
-    let index: HashMap<u64, u32> = model
-        .nodes
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.id, i as u32))
-        .collect();
-    let mut shell = vec![false; model.nodes.len()];
-    let mut shells: Vec<Vec<u32>> = Vec::new();
-    let mut hexes = Vec::new();
-    for e in &model.elements {
-        let ids = e.node_ids();
-        let Some(nodes) = ids
-            .iter()
-            .map(|id| index.get(id).copied())
-            .collect::<Option<Vec<u32>>>()
-        else {
-            continue;
-        };
-        match e.kind {
-            ElementKind::Hex8 => {
-                if let Ok(h) = <[u32; 8]>::try_from(nodes) {
-                    hexes.push(h);
+impl ModelMesh {
+    fn new(
+        model: &FeModel,
+        index: &HashMap<u64, usize>,
+        bone: &[Option<u32>],
+        region_of: &[Option<u32>],
+    ) -> Self {
+        let mut hexes = Vec::new();
+        let mut shells = Vec::new();
+        for e in &model.elements {
+            let Some(nodes) = e
+                .node_ids()
+                .iter()
+                .map(|id| index.get(id).map(|&i| i as u32))
+                .collect::<Option<Vec<u32>>>()
+            else {
+                continue;
+            };
+            match e.kind {
+                ElementKind::Hex8 => {
+                    if let Ok(h) = <[u32; 8]>::try_from(nodes) {
+                        hexes.push(h);
+                    }
                 }
+                ElementKind::Quad4 | ElementKind::Tri3 => shells.push(nodes),
+                _ => {}
             }
-            ElementKind::Quad4 | ElementKind::Tri3 => {
-                for &v in &nodes {
-                    shell[v as usize] = true;
-                }
-                shells.push(nodes);
-            }
-            _ => {}
+        }
+        ModelMesh {
+            hexes,
+            shells,
+            soft: soft_region_nodes(model, bone, region_of),
         }
     }
-    let movable = soft_region_nodes(model, bone, region_of);
-    // The skin's nodes slide in its tangent plane (the area-weighted normal of their shells where
-    // they are posed), so the surface keeps its place to second order.
-    let mut normal = vec![[0.0; 3]; model.nodes.len()];
-    for f in &shells {
-        let p: Vec<[f64; 3]> = f.iter().map(|&v| x[v as usize]).collect();
-        // Twice the area vector of the polygon (Newell's formula).
-        let mut a = [0.0; 3];
-        for k in 0..p.len() {
-            let (u, w) = (p[k], p[(k + 1) % p.len()]);
-            a[0] += (u[1] - w[1]) * (u[2] + w[2]);
-            a[1] += (u[2] - w[2]) * (u[0] + w[0]);
-            a[2] += (u[0] - w[0]) * (u[1] + w[1]);
-        }
-        for &v in f {
-            for c in 0..3 {
-                normal[v as usize][c] += a[c];
+
+    /// Which nodes may move at `x` (the soft tissue and the nodes of `planes`) and the plane each
+    /// moving node slides in: the skin's tangent plane for shell nodes (the area-weighted normal of
+    /// their shells at `x`, so the surface keeps its place to second order; NaN, held, where there
+    /// is none), the given one for the nodes of `planes`.
+    fn sliding(
+        &self,
+        x: &[[f64; 3]],
+        planes: &[(usize, [f64; 3])],
+    ) -> (Vec<bool>, Vec<Option<[f64; 3]>>) {
+        let n = self.soft.len();
+        let mut normal: Vec<Option<[f64; 3]>> = vec![None; n];
+        for f in &self.shells {
+            let p: Vec<[f64; 3]> = f.iter().map(|&v| x[v as usize]).collect();
+            // Twice the area vector of the polygon (Newell's formula).
+            let mut a = [0.0; 3];
+            for k in 0..p.len() {
+                let (u, w) = (p[k], p[(k + 1) % p.len()]);
+                a[0] += (u[1] - w[1]) * (u[2] + w[2]);
+                a[1] += (u[2] - w[2]) * (u[0] + w[0]);
+                a[2] += (u[0] - w[0]) * (u[1] + w[1]);
+            }
+            for &v in f {
+                let s = normal[v as usize].get_or_insert([0.0; 3]);
+                for c in 0..3 {
+                    s[c] += a[c];
+                }
             }
         }
-    }
-    let mut slide: Vec<Option<[f64; 3]>> = (0..model.nodes.len())
-        .map(|i| {
-            if !shell[i] {
-                return None;
-            }
-            let n = normal[i];
-            let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            // A skin node with no usable normal does not move.
-            Some(if l > 0.0 && l.is_finite() {
-                n.map(|c| c / l)
-            } else {
-                [f64::NAN; 3]
+        let mut slide: Vec<Option<[f64; 3]>> = normal
+            .into_iter()
+            .map(|s| {
+                s.map(|n| {
+                    let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    if l > 0.0 && l.is_finite() {
+                        n.map(|c| c / l)
+                    } else {
+                        [f64::NAN; 3]
+                    }
+                })
             })
-        })
-        .collect();
-    let mut movable = movable;
-    for &(v, n) in planes {
-        if let Some(s) = slide.get_mut(v) {
-            *s = Some(n);
-            movable[v] = true;
+            .collect();
+        let mut movable = self.soft.clone();
+        for &(v, n) in planes {
+            if let Some(s) = slide.get_mut(v) {
+                *s = Some(n);
+                movable[v] = true;
+            }
         }
+        (movable, slide)
     }
-    Setup {
-        hexes,
-        movable,
-        slide,
+
+    fn untangle(
+        &self,
+        x: &mut [[f64; 3]],
+        target: f64,
+        planes: &[(usize, [f64; 3])],
+    ) -> UntangleReport {
+        let (movable, slide) = self.sliding(x, planes);
+        untangle_sliding(x, &self.hexes, &movable, &slide, target, 200)
+    }
+
+    /// A result's score (less is better): inverted elements (hexes and shells), then hexes below
+    /// `target`, then minus the least hex scaled Jacobian.
+    fn score(&self, x: &[[f64; 3]], target: f64) -> (usize, usize, f64) {
+        let nan = |q: f64| if q.is_nan() { -1.0 } else { q };
+        let (mut inverted, mut below, mut worst) = (0usize, 0usize, f64::INFINITY);
+        for h in &self.hexes {
+            let sj = nan(hex_scaled_jacobian(&h.map(|v| x[v as usize])));
+            inverted += usize::from(sj <= 0.0);
+            below += usize::from(sj < target);
+            worst = worst.min(sj);
+        }
+        for f in &self.shells {
+            let kind = if f.len() == 4 {
+                ElementKind::Quad4
+            } else {
+                ElementKind::Tri3
+            };
+            let p: Vec<[f64; 3]> = f.iter().map(|&v| x[v as usize]).collect();
+            if let Ok(q) = crate::quality::element_quality(kind, &p) {
+                inverted += usize::from(nan(q.scaled_jacobian) <= 0.0);
+            }
+        }
+        (inverted, below, -worst)
     }
 }
 
@@ -191,32 +221,28 @@ pub fn refine_positions(
     target: f64,
 ) -> RefineReport {
     let contacts = crate::io::keyword::contact_sides(model);
+    let index = model.node_index();
+    let mesh = ModelMesh::new(model, &index, bone, region_of);
     // Rigid tissue that is no bone (a joint space riding on its bone) may be moved out too: it is
     // flesh in the deck, rigid only for the blend.
-    let on_bone = model.bone_part_nodes(&model.node_index());
-    let push_movable: Vec<bool> = soft_region_nodes(model, bone, region_of)
-        .into_iter()
+    let on_bone = model.bone_part_nodes(&index);
+    let push_movable: Vec<bool> = mesh
+        .soft
+        .iter()
         .enumerate()
-        .map(|(i, soft)| soft || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
+        .map(|(i, &soft)| soft || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
         .collect();
     let pushed = crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL);
     // Two ways from here, the better kept: untangle at once, or relax the tissue around the bad
     // hexes first (tissue squeezed into a bend flows out of it; but the relaxed state can leave
     // the untangling less to work with). Natively they run side by side.
     let mut relaxed = x.to_vec();
-    let direct = |x: &mut [[f64; 3]]| {
-        let r = untangle_model_sliding(model, bone, region_of, x, target, &pushed);
-        (r, pushed.len())
-    };
+    let direct = |x: &mut [[f64; 3]]| (mesh.untangle(x, target, &pushed), pushed.len());
     let after_relax = |x: &mut [[f64; 3]]| {
-        let Setup {
-            hexes,
-            movable,
-            slide,
-        } = setup(model, bone, region_of, x, &pushed);
-        let active = near_bad(x, &hexes, &movable, target, RELAX_RINGS);
+        let (movable, slide) = mesh.sliding(x, &pushed);
+        let active = near_bad(x, &mesh.hexes, &movable, target, RELAX_RINGS);
         let rest: Vec<[f64; 3]> = model.nodes.iter().map(|n| n.pos).collect();
-        super::relax::relax(x, &rest, &hexes, &active, &slide);
+        super::relax::relax(x, &rest, &mesh.hexes, &active, &slide);
         // The relaxation knows no contact: what it put inside a bone moves out again.
         let mut planes = pushed.clone();
         for q in crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL) {
@@ -225,48 +251,13 @@ pub fn refine_positions(
                 None => planes.push(q),
             }
         }
-        let r = untangle_model_sliding(model, bone, region_of, x, target, &planes);
-        (r, planes.len())
+        (mesh.untangle(x, target, &planes), planes.len())
     };
     #[cfg(not(target_arch = "wasm32"))]
     let ((a, pa), (b, pb)) = rayon::join(|| direct(x), || after_relax(&mut relaxed));
     #[cfg(target_arch = "wasm32")]
     let ((a, pa), (b, pb)) = (direct(x), after_relax(&mut relaxed));
-    // The score of a result: inverted elements (hexes and the skin's shells), then hexes below
-    // `target`, then the least hex scaled Jacobian, over the whole model.
-    let index = model.node_index();
-    let score = |x: &[[f64; 3]]| {
-        let (mut inverted, mut below, mut worst) = (0usize, 0usize, f64::INFINITY);
-        for e in &model.elements {
-            let p: Option<Vec<[f64; 3]>> = e
-                .node_ids()
-                .iter()
-                .map(|id| index.get(id).map(|&i| x[i]))
-                .collect();
-            let Some(p) = p else { continue };
-            let sj = match e.kind {
-                ElementKind::Hex8 => match <[[f64; 3]; 8]>::try_from(p) {
-                    Ok(p) => hex_scaled_jacobian(&p),
-                    Err(_) => continue,
-                },
-                ElementKind::Quad4 | ElementKind::Tri3 => {
-                    match crate::quality::element_quality(e.kind, &p) {
-                        Ok(q) => q.scaled_jacobian,
-                        Err(_) => continue,
-                    }
-                }
-                _ => continue,
-            };
-            let sj = if sj.is_nan() { -1.0 } else { sj };
-            inverted += usize::from(sj <= 0.0);
-            if e.kind == ElementKind::Hex8 {
-                below += usize::from(sj < target);
-                worst = worst.min(sj);
-            }
-        }
-        (inverted, below, -worst)
-    };
-    let take_relaxed = score(&relaxed) < score(x);
+    let take_relaxed = mesh.score(&relaxed, target) < mesh.score(x, target);
     if take_relaxed {
         x.copy_from_slice(&relaxed);
     }
@@ -397,9 +388,9 @@ impl Mesh<'_> {
         hs
     }
 
-    /// The sum of the untangling measures (see [`hex_tangle`]: 0 when every corner reaches the
-    /// target, more negative the worse) of `hs`; `None` when an edge at a node of `group` is
-    /// shorter than allowed.
+    /// The sum of the untangling measures (see [`crate::body::hex_tangle`]: 0 when every corner
+    /// reaches the target, more negative the worse) of `hs`; `None` when a hex of `hs` marked
+    /// `upright` is inverted or an edge at a node of `group` is shorter than allowed.
     fn tangle(
         &self,
         x: &[[f64; 3]],
@@ -410,7 +401,8 @@ impl Mesh<'_> {
     ) -> Option<f64> {
         let mut tangle = 0.0;
         for (k, &h) in hs.iter().enumerate() {
-            if upright[k] && self.sj(x, h) <= 0.0 {
+            let (t, sj) = hex_tangle_and_sj(&self.points(x, h), target);
+            if upright[k] && (sj.is_nan() || sj <= 0.0) {
                 return None;
             }
             let hex = &self.hexes[h as usize];
@@ -422,7 +414,7 @@ impl Mesh<'_> {
                     }
                 }
             }
-            tangle += hex_tangle(&self.points(x, h), target);
+            tangle += t;
         }
         Some(tangle)
     }
