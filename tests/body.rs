@@ -1463,6 +1463,38 @@ mod on_the_reference_body {
         }
     }
 
+    /// Shoulder flexion 90 deg, stepped and refined: the refinement used to slide the humerus's
+    /// lining in the tangent plane of the concave glenoid and leave two of its nodes 8.3 mm inside
+    /// the scapula (measured); now no move takes a contact's slave node into its master, and every
+    /// contact is free of penetration with the whole model at a scaled Jacobian of 0.2 or more.
+    #[test]
+    fn refining_shoulder_flexion_leaves_no_tissue_inside_a_bone() {
+        let b = standard();
+        let options = PrepareOptions::default();
+        let p = positioner();
+        let posture = Posture::new().with("shoulder_r.flexion", 90.0);
+        let steps = repose::smoothing::steps_for(&posture, 10.0);
+        let mut x = p
+            .pose_stepped(&posture, Blend::Kriging, steps, &options)
+            .expect("poses");
+        let contacts = repose::io::keyword::contact_sides(&b.model);
+        let tol = repose::smoothing::PUSH_OUT_TOL;
+        let deepest = |x: &[[f64; 3]]| {
+            repose::quality::penetrations(&b.model, &contacts, x, tol)
+                .iter()
+                .map(|c| c.deepest_mm)
+                .fold(0.0, f64::max)
+        };
+        assert!(deepest(&x) > 1.0, "the pose itself sinks tissue into a bone");
+        let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+        assert!(q.pushed_out > 0, "{q:?}");
+        assert_eq!(deepest(&x), 0.0);
+        let worst = hex_sjs(&b.model, &x)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+    }
+
     /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
     /// forward kinematics puts them, and at 100 deg of knee flexion (the goal) the soft
     /// tissue inverts far fewer hexes than in one step; the refinement then moves the lining out of

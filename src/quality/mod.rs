@@ -19,7 +19,7 @@ mod verdict;
 pub use hex_batch::hex_qualities;
 pub(crate) use hex_corners::HEX_CORNERS;
 pub use metrics::{element_quality, ElementQuality, Metric, PENTA6_TO_VTK_WEDGE};
-pub use penetration::{penetrations, push_out, Penetration};
+pub use penetration::{penetrations, push_out, MasterSolid, Penetration};
 pub use report::{
     evaluate, ElementRecord, Extreme, Histogram, MaterialSource, MetricStats, PartSummary,
     QualityOptions, QualityReport, Summary, ThresholdCounts, Thresholds, CONVENTIONS,

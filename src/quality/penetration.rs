@@ -122,102 +122,156 @@ fn inside(
     c: &ContactSides,
     x: &[[f64; 3]],
 ) -> Vec<(usize, V3, f64)> {
-    let at = |id: &u64| index.get(id).and_then(|&i| x.get(i).map(|p| (i, *p)));
-    let master: HashSet<u64> = c.master.iter().copied().collect();
-    let slave: HashSet<u64> = c.slave.iter().copied().collect();
-    let mut tets: Vec<[V3; 4]> = Vec::new();
-    let mut faces: HashMap<Vec<usize>, Vec<V3>> = HashMap::new();
-    let mut master_nodes: HashSet<usize> = HashSet::new();
-    for e in model.elements.iter().filter(|e| master.contains(&e.part)) {
-        let (split, sides): (&[[usize; 4]], &[&[usize]]) = match e.kind {
-            ElementKind::Hex8 => (&HEX_TETS, &HEX_FACES),
-            ElementKind::Penta6 => (&PENTA_TETS, &PENTA_FACES),
-            ElementKind::Tet4 => (&TET_TETS, &TET_FACES),
-            _ => continue,
-        };
-        let Some(nodes) = e.node_ids().iter().map(at).collect::<Option<Vec<_>>>() else {
-            continue;
-        };
-        master_nodes.extend(nodes.iter().map(|n| n.0));
-        for t in split {
-            tets.push(t.map(|k| nodes[k].1));
-        }
-        for f in sides {
-            let mut key: Vec<usize> = f.iter().map(|&k| nodes[k].0).collect();
-            key.sort_unstable();
-            // A face two solids share is inside: seen twice, it goes.
-            if faces.remove(&key).is_none() {
-                faces.insert(key, f.iter().map(|&k| nodes[k].1).collect());
-            }
-        }
-    }
-    let mut slave_nodes: Vec<usize> = model
-        .elements
-        .iter()
-        .filter(|e| slave.contains(&e.part))
-        .flat_map(|e| e.node_ids().iter().filter_map(|id| index.get(id).copied()))
-        .filter(|i| !master_nodes.contains(i))
-        .collect();
-    slave_nodes.sort_unstable();
-    slave_nodes.dedup();
-    let mut out = Vec::new();
-    if tets.is_empty() {
-        return out;
-    }
-    let mut triangles: Vec<[V3; 3]> = Vec::new();
-    let mut face_list: Vec<(&Vec<usize>, &Vec<V3>)> = faces.iter().collect();
-    face_list.sort_unstable_by(|a, b| a.0.cmp(b.0));
-    for (_, f) in face_list {
-        for k in 1..f.len() - 1 {
-            triangles.push([f[0], f[k], f[k + 1]]);
-        }
-    }
-    let centre = |p: &[V3]| -> V3 {
-        let s = p
-            .iter()
-            .fold([0.0; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
-        s.map(|v| v / p.len() as f64)
+    let Some(solid) = MasterSolid::new(model, index, c, x) else {
+        return Vec::new();
     };
-    let tet_centres: Vec<V3> = tets.iter().map(|t| centre(t)).collect();
-    let reach = tets
-        .iter()
-        .zip(&tet_centres)
-        .map(|(t, c)| t.iter().map(|p| norm(sub(*p, *c))).fold(0.0, f64::max))
-        .fold(0.0, f64::max);
-    let tet_tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&tet_centres);
-    let tri_centres: Vec<V3> = triangles.iter().map(|t| centre(t)).collect();
-    let tri_tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&tri_centres);
-    let tri_reach = triangles
-        .iter()
-        .zip(&tri_centres)
-        .map(|(t, c)| t.iter().map(|p| norm(sub(*p, *c))).fold(0.0, f64::max))
-        .fold(0.0, f64::max);
-    for &i in &slave_nodes {
+    let mut out = Vec::new();
+    for &i in &solid.slave_nodes {
         // Positions shorter than the model (not the model's): the node is not checked.
         let Some(&p) = x.get(i) else { continue };
-        let is_inside = tet_tree
-            .within_unsorted::<SquaredEuclidean>(&p, reach * reach)
+        if let Some((q, depth)) = solid.depth(p) {
+            out.push((i, q, depth));
+        }
+    }
+    out
+}
+
+/// The master side of one contact as it lies at the positions it was built from: its solids split
+/// into tetrahedra and its outer surface into triangles, each found by a k-d tree, and the slave
+/// side's nodes that are not also master nodes.
+pub struct MasterSolid {
+    tets: Vec<[V3; 4]>,
+    tet_tree: ImmutableKdTree<f64, 3>,
+    /// The largest distance from a tetrahedron's centre to its corners.
+    reach: f64,
+    triangles: Vec<[V3; 3]>,
+    tri_tree: ImmutableKdTree<f64, 3>,
+    tri_reach: f64,
+    /// Node indices, ascending.
+    pub slave_nodes: Vec<usize>,
+}
+
+impl MasterSolid {
+    /// `None` when the master side has no solid (or none whose nodes resolve).
+    pub fn new(
+        model: &FeModel,
+        index: &HashMap<u64, usize>,
+        c: &ContactSides,
+        x: &[[f64; 3]],
+    ) -> Option<Self> {
+        let at = |id: &u64| index.get(id).and_then(|&i| x.get(i).map(|p| (i, *p)));
+        let master: HashSet<u64> = c.master.iter().copied().collect();
+        let slave: HashSet<u64> = c.slave.iter().copied().collect();
+        let mut tets: Vec<[V3; 4]> = Vec::new();
+        let mut faces: HashMap<Vec<usize>, Vec<V3>> = HashMap::new();
+        let mut master_nodes: HashSet<usize> = HashSet::new();
+        for e in model.elements.iter().filter(|e| master.contains(&e.part)) {
+            let (split, sides): (&[[usize; 4]], &[&[usize]]) = match e.kind {
+                ElementKind::Hex8 => (&HEX_TETS, &HEX_FACES),
+                ElementKind::Penta6 => (&PENTA_TETS, &PENTA_FACES),
+                ElementKind::Tet4 => (&TET_TETS, &TET_FACES),
+                _ => continue,
+            };
+            let Some(nodes) = e.node_ids().iter().map(at).collect::<Option<Vec<_>>>() else {
+                continue;
+            };
+            master_nodes.extend(nodes.iter().map(|n| n.0));
+            for t in split {
+                tets.push(t.map(|k| nodes[k].1));
+            }
+            for f in sides {
+                let mut key: Vec<usize> = f.iter().map(|&k| nodes[k].0).collect();
+                key.sort_unstable();
+                // A face two solids share is inside: seen twice, it goes.
+                if faces.remove(&key).is_none() {
+                    faces.insert(key, f.iter().map(|&k| nodes[k].1).collect());
+                }
+            }
+        }
+        if tets.is_empty() {
+            return None;
+        }
+        let mut slave_nodes: Vec<usize> = model
+            .elements
             .iter()
-            .any(|n| in_tet(&tets[n.item as usize], p));
-        if !is_inside {
-            continue;
+            .filter(|e| slave.contains(&e.part))
+            .flat_map(|e| e.node_ids().iter().filter_map(|id| index.get(id).copied()))
+            .filter(|i| !master_nodes.contains(i))
+            .collect();
+        slave_nodes.sort_unstable();
+        slave_nodes.dedup();
+        let mut triangles: Vec<[V3; 3]> = Vec::new();
+        let mut face_list: Vec<(&Vec<usize>, &Vec<V3>)> = faces.iter().collect();
+        face_list.sort_unstable_by(|a, b| a.0.cmp(b.0));
+        for (_, f) in face_list {
+            for k in 1..f.len() - 1 {
+                triangles.push([f[0], f[k], f[k + 1]]);
+            }
+        }
+        let centre = |p: &[V3]| -> V3 {
+            let s = p
+                .iter()
+                .fold([0.0; 3], |a, q| [a[0] + q[0], a[1] + q[1], a[2] + q[2]]);
+            s.map(|v| v / p.len() as f64)
+        };
+        let reach_of = |corners: &[V3], c: &V3| {
+            corners
+                .iter()
+                .map(|p| norm(sub(*p, *c)))
+                .fold(0.0, f64::max)
+        };
+        let tet_centres: Vec<V3> = tets.iter().map(|t| centre(t)).collect();
+        let reach = tets
+            .iter()
+            .zip(&tet_centres)
+            .map(|(t, c)| reach_of(t, c))
+            .fold(0.0, f64::max);
+        let tri_centres: Vec<V3> = triangles.iter().map(|t| centre(t)).collect();
+        let tri_reach = triangles
+            .iter()
+            .zip(&tri_centres)
+            .map(|(t, c)| reach_of(t, c))
+            .fold(0.0, f64::max);
+        Some(MasterSolid {
+            tet_tree: ImmutableKdTree::new_from_slice(&tet_centres),
+            tets,
+            reach,
+            tri_tree: ImmutableKdTree::new_from_slice(&tri_centres),
+            triangles,
+            tri_reach,
+            slave_nodes,
+        })
+    }
+
+    /// Whether `p` lies in a solid of the master side (boundary included).
+    pub fn contains(&self, p: V3) -> bool {
+        self.tet_tree
+            .within_unsorted::<SquaredEuclidean>(&p, self.reach * self.reach)
+            .iter()
+            .any(|n| in_tet(&self.tets[n.item as usize], p))
+    }
+
+    /// For `p` inside the master side: the nearest point of its outer surface and the distance to
+    /// it; `None` outside.
+    pub fn depth(&self, p: V3) -> Option<(V3, f64)> {
+        if !self.contains(p) || self.triangles.is_empty() {
+            return None;
         }
         // The nearest outer face: among the triangles whose centres lie within the nearest
         // centre's distance plus the largest triangle's reach.
-        let near = tri_tree.nearest_one::<SquaredEuclidean>(&p);
-        let r = near.distance.sqrt() + 2.0 * tri_reach;
-        let mut found = tri_tree.within_unsorted::<SquaredEuclidean>(&p, r * r);
+        let near = self.tri_tree.nearest_one::<SquaredEuclidean>(&p);
+        let r = near.distance.sqrt() + 2.0 * self.tri_reach;
+        let mut found = self.tri_tree.within_unsorted::<SquaredEuclidean>(&p, r * r);
         found.sort_unstable_by_key(|n| n.item);
         let best = found
             .iter()
             .map(|n| {
-                let q = closest_on_triangle(p, &triangles[n.item as usize]);
+                let q = closest_on_triangle(p, &self.triangles[n.item as usize]);
                 (norm(sub(p, q)), q)
             })
             .fold((f64::INFINITY, p), |a, b| if b.0 < a.0 { b } else { a });
-        out.push((i, best.1, best.0));
+        Some((best.1, best.0))
     }
-    out
 }
 
 fn det(a: V3, b: V3, c: V3, d: V3) -> f64 {

@@ -7,14 +7,16 @@
 //! Moves are pattern searches (14 directions, shrinking step) of single nodes, then of the movable
 //! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one).
 //! Bones and other fixed nodes stay; a node given a plane (the skin's nodes in their tangent
-//! plane, nodes just moved out of a bone on its surface) slides in it. No edge may shrink below a
-//! fifth of its length before untangling, so elements cannot collapse, and no move may invert a hex
-//! that is not inverted. Sweeps repeat while anything improves.
+//! plane, nodes just moved out of a bone on its surface) slides in it; a node moved out of a bone
+//! may also move further out. No edge may shrink below a fifth of its length before untangling, so
+//! elements cannot collapse; no move may invert a hex that is not inverted, nor take a contact's
+//! slave node into its master's solids. Sweeps repeat while anything improves.
 
 use std::collections::HashMap;
 
 use crate::body::{hex_scaled_jacobian, hex_tangle_and_sj, HEX_EDGES as EDGES};
 use crate::model::{ElementKind, FeModel};
+use crate::quality::MasterSolid;
 
 /// What [`untangle`] did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -55,7 +57,7 @@ pub fn untangle_model_sliding(
     planes: &[(usize, [f64; 3])],
 ) -> UntangleReport {
     let mesh = ModelMesh::new(model, &model.node_index(), bone, region_of);
-    mesh.untangle(x, target, planes)
+    mesh.untangle(x, target, planes, &[])
 }
 
 /// What the untangling needs of a model, by node index: its hex8 elements, its shells (the skin)
@@ -153,14 +155,32 @@ impl ModelMesh {
         (movable, slide)
     }
 
+    /// Untangle at `x`, the nodes of `planes` on them (or off them on their normals' side), no
+    /// move taking a slave node of `solids` into its master.
     fn untangle(
         &self,
         x: &mut [[f64; 3]],
         target: f64,
         planes: &[(usize, [f64; 3])],
+        solids: &[MasterSolid],
     ) -> UntangleReport {
         let (movable, slide) = self.sliding(x, planes);
-        untangle_sliding(x, &self.hexes, &movable, &slide, target, 200)
+        // A node moved out of a bone may also move further out of it, not into it.
+        let mut outward = vec![false; x.len()];
+        for &(v, _) in planes {
+            if let Some(o) = outward.get_mut(v) {
+                *o = true;
+            }
+        }
+        let guard = Guard::new(solids, x.len());
+        untangle_constrained(
+            x,
+            &self.hexes,
+            &movable,
+            (&slide, &outward, &guard),
+            target,
+            200,
+        )
     }
 
     /// A result's score (less is better): inverted elements (hexes and shells), then hexes below
@@ -207,7 +227,9 @@ pub struct RefineReport {
 /// [`untangle_model`] moves) and the nodes of rigid tissue that is no bone (a joint space riding on
 /// its bone) that lie inside the solids of the master side of one of the model's contacts (a lining
 /// kriged into the bone it slides on, the knee's joint space sunk into the condyles) move out onto
-/// its surface, then the model is untangled, those nodes sliding in the surface's tangent plane.
+/// its surface, then the model is untangled, those nodes sliding in the surface's tangent plane or
+/// moving further out, and no move taking a contact's slave node into its master (deeper than
+/// [`PUSH_OUT_TOL`]; the masters' solids as they lie after the pose).
 /// The untangling runs twice, on the pose and on the pose relaxed first ([`super::relax`]: the
 /// soft tissue within three hex neighbourhoods of the hexes below `target` relaxed against its rest
 /// shape, then moved out of the bones again), and the better result is kept: fewer inverted
@@ -232,12 +254,17 @@ pub fn refine_positions(
         .enumerate()
         .map(|(i, &soft)| soft || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
         .collect();
+    // The bones stay where the pose put them: their solids are built once.
+    let solids: Vec<MasterSolid> = contacts
+        .iter()
+        .filter_map(|c| MasterSolid::new(model, &index, c, x))
+        .collect();
     let pushed = crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL);
     // Two ways from here, the better kept: untangle at once, or relax the tissue around the bad
     // hexes first (tissue squeezed into a bend flows out of it; but the relaxed state can leave
     // the untangling less to work with). Natively they run side by side.
     let mut relaxed = x.to_vec();
-    let direct = |x: &mut [[f64; 3]]| (mesh.untangle(x, target, &pushed), pushed.len());
+    let direct = |x: &mut [[f64; 3]]| (mesh.untangle(x, target, &pushed, &solids), pushed.len());
     let after_relax = |x: &mut [[f64; 3]]| {
         let (movable, slide) = mesh.sliding(x, &pushed);
         let active = near_bad(x, &mesh.hexes, &movable, target, RELAX_RINGS);
@@ -245,13 +272,11 @@ pub fn refine_positions(
         super::relax::relax(x, &rest, &mesh.hexes, &active, &slide);
         // The relaxation knows no contact: what it put inside a bone moves out again.
         let mut planes = pushed.clone();
-        for q in crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL) {
-            match planes.iter_mut().find(|p| p.0 == q.0) {
-                Some(p) => *p = q,
-                None => planes.push(q),
-            }
-        }
-        (mesh.untangle(x, target, &planes), planes.len())
+        merge_planes(
+            &mut planes,
+            crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL),
+        );
+        (mesh.untangle(x, target, &planes, &solids), planes.len())
     };
     #[cfg(not(target_arch = "wasm32"))]
     let ((a, pa), (b, pb)) = rayon::join(|| direct(x), || after_relax(&mut relaxed));
@@ -266,6 +291,16 @@ pub fn refine_positions(
         pushed_out,
         relaxed: take_relaxed,
         untangle,
+    }
+}
+
+/// `planes` with those of `more` (by node) taking the place of any they had.
+fn merge_planes(planes: &mut Vec<(usize, [f64; 3])>, more: Vec<(usize, [f64; 3])>) {
+    for q in more {
+        match planes.iter_mut().find(|p| p.0 == q.0) {
+            Some(p) => *p = q,
+            None => planes.push(q),
+        }
     }
 }
 
@@ -354,10 +389,44 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// The contacts' master solids a move must not take a slave node into (deeper than
+/// [`PUSH_OUT_TOL`]) when it was not that deep before.
+struct Guard<'a> {
+    solids: &'a [MasterSolid],
+    /// Per node: the solids it is a slave node of.
+    slave_of: Vec<Vec<u32>>,
+}
+
+impl<'a> Guard<'a> {
+    fn new(solids: &'a [MasterSolid], n: usize) -> Self {
+        let mut slave_of: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for (k, s) in solids.iter().enumerate() {
+            for &v in &s.slave_nodes {
+                if let Some(l) = slave_of.get_mut(v) {
+                    l.push(k as u32);
+                }
+            }
+        }
+        Guard { solids, slave_of }
+    }
+
+    /// Whether node `v` at `p` lies deeper than the tolerance in a solid it is a slave node of.
+    fn deep(&self, v: usize, p: [f64; 3]) -> bool {
+        self.slave_of[v].iter().any(|&k| {
+            self.solids[k as usize]
+                .depth(p)
+                .is_some_and(|(_, d)| d > PUSH_OUT_TOL)
+        })
+    }
+}
+
 struct Mesh<'a> {
     hexes: &'a [[u32; 8]],
     /// Per node: the unit normal of the plane it slides in, if it slides.
     slide: &'a [Option<[f64; 3]>],
+    /// Per node (where given): whether it may also leave its plane on its normal's side.
+    outward: &'a [bool],
+    guard: &'a Guard<'a>,
     node_hexes: Vec<Vec<u32>>,
     /// Per node: the shortest allowed length of its edges.
     min_edge: Vec<f64>,
@@ -438,6 +507,13 @@ impl Mesh<'_> {
         let mut step = 10.0 * unit;
         let floor = 0.05 * unit;
         let base: Vec<[f64; 3]> = group.iter().map(|&v| x[v]).collect();
+        // Nodes deep in a master solid already may move (out, the untangling willing); others may
+        // not move in.
+        let guarded: Vec<usize> = group
+            .iter()
+            .copied()
+            .filter(|&v| !self.guard.slave_of[v].is_empty() && !self.guard.deep(v, x[v]))
+            .collect();
         let mut offset = [0.0; 3];
         let mut moved = false;
         let mut tries = 0;
@@ -447,7 +523,11 @@ impl Mesh<'_> {
                     Some(n) if n[0].is_nan() => [0.0; 3],
                     Some(n) => {
                         let d = o[0] * n[0] + o[1] * n[1] + o[2] * n[2];
-                        [o[0] - d * n[0], o[1] - d * n[1], o[2] - d * n[2]]
+                        if d > 0.0 && self.outward.get(v).copied().unwrap_or(false) {
+                            o
+                        } else {
+                            [o[0] - d * n[0], o[1] - d * n[1], o[2] - d * n[2]]
+                        }
                     }
                     None => o,
                 };
@@ -467,7 +547,10 @@ impl Mesh<'_> {
                 let Some(qn) = self.tangle(x, group, &hs, target, &upright) else {
                     continue;
                 };
-                if qn > q + 1e-12 && best.is_none_or(|(bq, _)| qn > bq) {
+                if qn > q + 1e-12
+                    && best.is_none_or(|(bq, _)| qn > bq)
+                    && !guarded.iter().any(|&v| self.guard.deep(v, x[v]))
+                {
                     best = Some((qn, o));
                 }
             }
@@ -504,6 +587,20 @@ pub fn untangle_sliding(
     hexes: &[[u32; 8]],
     movable: &[bool],
     slide: &[Option<[f64; 3]>],
+    target: f64,
+    max_sweeps: usize,
+) -> UntangleReport {
+    let guard = Guard::new(&[], x.len());
+    untangle_constrained(x, hexes, movable, (slide, &[], &guard), target, max_sweeps)
+}
+
+/// As [`untangle_sliding`], a node `v` with `outward[v]` set moving in the half-space on the side
+/// of its plane that its normal points to (its plane or off it that way) instead of in the plane.
+fn untangle_constrained(
+    x: &mut [[f64; 3]],
+    hexes: &[[u32; 8]],
+    movable: &[bool],
+    (slide, outward, guard): (&[Option<[f64; 3]>], &[bool], &Guard),
     target: f64,
     max_sweeps: usize,
 ) -> UntangleReport {
@@ -549,6 +646,8 @@ pub fn untangle_sliding(
     let mesh = Mesh {
         hexes,
         slide,
+        outward,
+        guard,
         node_hexes,
         min_edge,
     };
@@ -647,6 +746,7 @@ pub fn untangle_sliding(
 #[cfg(test)]
 pub(super) mod tests {
     use super::*;
+    use crate::io::keyword::ContactSides;
 
     /// A 3x3x3 block of unit cubes, node (i, j, k) at index i + 4 j + 16 k, whose 8 interior nodes
     /// are movable.
@@ -743,6 +843,129 @@ pub(super) mod tests {
         for (h, &u) in upright.iter().enumerate() {
             assert!(!u || sj(&x, h) > 0.0, "hex {h} inverted by the untangling");
         }
+    }
+
+    #[test]
+    fn a_node_free_to_leave_its_plane_leaves_it_only_on_its_normals_side() {
+        // Node 21 (at rest (1, 1, 1)) pushed up past its neighbours; the untangling brings it
+        // down. Its plane is normal to z; with the normal up it may not go down, with it down it
+        // may.
+        let run = |normal: [f64; 3]| {
+            let (mut x, hexes, _) = block();
+            let mut movable = vec![false; x.len()];
+            movable[21] = true;
+            x[21] = [2.4, 2.3, 2.2];
+            let mut slide = vec![None; x.len()];
+            slide[21] = Some(normal);
+            let mut outward = vec![false; x.len()];
+            outward[21] = true;
+            let guard = Guard::new(&[], x.len());
+            let r = untangle_constrained(
+                &mut x,
+                &hexes,
+                &movable,
+                (&slide, &outward, &guard),
+                0.2,
+                20,
+            );
+            (x[21], r)
+        };
+        let (up, r) = run([0.0, 0.0, 1.0]);
+        assert!(up[2] >= 2.2, "{up:?}");
+        assert!(r.inverted_after < r.inverted_before, "{r:?}");
+        let (down, r) = run([0.0, 0.0, -1.0]);
+        assert!(down[2] < 2.0, "{down:?}");
+        assert_eq!((r.inverted_after, r.below_after), (0, 0), "{r:?}");
+    }
+
+    type Segments = Vec<Option<u32>>;
+
+    /// The block of [`block`] as a model (part 2, flesh; node ids from 1) with node 21 (at rest
+    /// (1, 1, 1)) pushed past its neighbours, the soft tissue of a joint region, the rest bone; and
+    /// a cube [1.05, 1.65]^3, part 1 (bone), the master of a contact whose slave is the block. The
+    /// cube holds where the untangling would put node 21 but not all the places that untangle it.
+    fn block_and_bone() -> (FeModel, Vec<ContactSides>, Segments, Segments) {
+        use crate::model::{Element, Node, Part, PartKind};
+        let (mut x, hexes, _) = block();
+        let mut movable = vec![false; x.len()];
+        movable[21] = true;
+        x[21] = [2.4, 2.3, 2.2];
+        let mut m = FeModel::default();
+        for (i, p) in x.iter().enumerate() {
+            m.nodes.push(Node {
+                id: i as u64 + 1,
+                pos: *p,
+            });
+        }
+        for (k, h) in hexes.iter().enumerate() {
+            m.elements.push(Element {
+                id: k as u64 + 1,
+                part: 2,
+                kind: ElementKind::Hex8,
+                nodes: h.map(|v| u64::from(v) + 1),
+            });
+        }
+        let first = m.nodes.len() as u64 + 1;
+        for k in 0..8 {
+            // LS-DYNA order: the bottom face anticlockwise, then the top above it.
+            let c = [[0, 0], [1, 0], [1, 1], [0, 1]][k % 4];
+            m.nodes.push(Node {
+                id: m.nodes.len() as u64 + 1,
+                pos: [c[0], c[1], k / 4].map(|v| 1.05 + 0.6 * v as f64),
+            });
+        }
+        m.elements.push(Element {
+            id: 100,
+            part: 1,
+            kind: ElementKind::Hex8,
+            nodes: std::array::from_fn(|k| first + k as u64),
+        });
+        for (id, kind) in [(1, PartKind::Bone), (2, PartKind::Flesh)] {
+            m.parts.push(Part {
+                id,
+                kind,
+                ..Part::default()
+            });
+        }
+        let contacts = vec![ContactSides {
+            keyword: "*CONTACT_AUTOMATIC_SURFACE_TO_SURFACE".into(),
+            id: None,
+            title: "block on bone".into(),
+            slave: vec![2],
+            master: vec![1],
+        }];
+        let n = m.nodes.len();
+        let bone = (0..n)
+            .map(|i| (i >= movable.len() || !movable[i]).then_some(0))
+            .collect();
+        let region_of = (0..n)
+            .map(|i| (i < movable.len() && movable[i]).then_some(0))
+            .collect();
+        (m, contacts, bone, region_of)
+    }
+
+    #[test]
+    fn no_move_takes_a_slave_node_into_its_master() {
+        let (m, contacts, bone, region_of) = block_and_bone();
+        let index = m.node_index();
+        let mesh = ModelMesh::new(&m, &index, &bone, &region_of);
+        let depth = |x: &[[f64; 3]]| {
+            crate::quality::penetrations(&m, &contacts, x, PUSH_OUT_TOL)[0].deepest_mm
+        };
+        // Knowing no contact, the untangling takes node 21 into the cube.
+        let mut blind = m.positions();
+        let r = mesh.untangle(&mut blind, 0.2, &[], &[]);
+        assert_eq!(r.inverted_after, 0, "{r:?}");
+        assert!(depth(&blind) > 0.05, "{:?}", blind[21]);
+        // Guarded, it stops outside, the hexes untangled all the same.
+        let mut x = m.positions();
+        let solids: Vec<MasterSolid> = contacts
+            .iter()
+            .filter_map(|c| MasterSolid::new(&m, &index, c, &x))
+            .collect();
+        let r = mesh.untangle(&mut x, 0.2, &[], &solids);
+        assert_eq!((r.inverted_after, r.below_after), (0, 0), "{r:?}");
+        assert_eq!(depth(&x), 0.0, "{:?}", x[21]);
     }
 
     #[test]
