@@ -1485,7 +1485,10 @@ mod on_the_reference_body {
                 .map(|c| c.deepest_mm)
                 .fold(0.0, f64::max)
         };
-        assert!(deepest(&x) > 1.0, "the pose itself sinks tissue into a bone");
+        assert!(
+            deepest(&x) > 1.0,
+            "the pose itself sinks tissue into a bone"
+        );
         let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
         assert!(q.pushed_out > 0, "{q:?}");
         assert_eq!(deepest(&x), 0.0);

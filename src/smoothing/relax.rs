@@ -85,9 +85,19 @@ struct Corner {
     w: f64,
 }
 
+/// A corner's share of the energy, its det J and the energy's gradient by its frame's columns.
+#[derive(Clone, Copy, Default)]
+struct Term {
+    e: f64,
+    d: f64,
+    cols: [Vector3<f64>; 3],
+}
+
 /// The problem: the corners of the hexes with a movable node, and the movable nodes as variables.
 struct Problem {
     corners: Vec<Corner>,
+    /// Room for the corners' terms, reused from one evaluation to the next.
+    terms: std::cell::RefCell<Vec<Term>>,
     /// Per variable: its node and, if it slides, the normal of its plane.
     vars: Vec<(usize, Option<Vector3<f64>>)>,
     /// Hexes with a movable node.
@@ -108,6 +118,7 @@ impl Problem {
         let mut var_of = vec![u32::MAX; n];
         let mut p = Problem {
             corners: Vec::new(),
+            terms: std::cell::RefCell::new(Vec::new()),
             vars: Vec::new(),
             hexes: 0,
         };
@@ -161,50 +172,76 @@ impl Problem {
         ])
     }
 
-    /// The energy at `x` and, with `grad`, its gradient by variable (projected on the sliding
-    /// planes); the least det J as well.
-    fn eval(&self, x: &[[f64; 3]], eps: f64, grad: Option<&mut [Vector3<f64>]>) -> (f64, f64) {
-        let mut e = 0.0;
-        let mut min_det = f64::INFINITY;
-        let mut g = grad;
-        if let Some(g) = g.as_deref_mut() {
-            g.fill(Vector3::zeros());
-        }
-        for Corner {
-            nodes,
-            vars: var,
-            rinv,
-            w,
-        } in &self.corners
-        {
-            let j = Self::frame(x, nodes) * rinv;
-            let d = j.determinant();
-            min_det = min_det.min(d);
-            let c = chi(d, eps);
-            let c13 = cbrt(c);
-            let c23 = c13 * c13;
-            let tr = j.norm_squared();
-            let f = tr / c23;
-            let v = (d * d + 1.0) / c;
-            e += w * ((1.0 - THETA) * f + THETA * v);
-            let Some(g) = g.as_deref_mut() else {
-                continue;
-            };
+    /// One corner's share of the energy at `x`, its det J and, with `grad`, the energy's gradient
+    /// by the corner's frame columns (x1 - x0, x2 - x0, x3 - x0).
+    fn term(x: &[[f64; 3]], corner: &Corner, eps: f64, grad: bool) -> Term {
+        let j = Self::frame(x, &corner.nodes) * corner.rinv;
+        let d = j.determinant();
+        let c = chi(d, eps);
+        let c13 = cbrt(c);
+        let c23 = c13 * c13;
+        let tr = j.norm_squared();
+        let f = tr / c23;
+        let v = (d * d + 1.0) / c;
+        let mut t = Term {
+            e: corner.w * ((1.0 - THETA) * f + THETA * v),
+            d,
+            cols: [Vector3::zeros(); 3],
+        };
+        if grad {
             let cd = chi_d(d, eps);
             // d det / d J: the cofactor matrix, columns b x c, c x a, a x b.
             let (a, b, cc) = (j.column(0), j.column(1), j.column(2));
             let cof = Matrix3::from_columns(&[b.cross(&cc), cc.cross(&a), a.cross(&b)]);
             let df_dj = j * (2.0 / c23) - cof * ((2.0 / 3.0) * tr * cd / (c23 * c));
             let dv_dj = cof * (2.0 * d / c - (d * d + 1.0) * cd / (c * c));
-            let gj = (df_dj * (1.0 - THETA) + dv_dj * THETA) * *w;
-            // J = D R⁻¹, so dE/dD = dE/dJ R⁻ᵀ; D's columns are x1 - x0, x2 - x0, x3 - x0.
-            let gd = gj * rinv.transpose();
+            let gj = (df_dj * (1.0 - THETA) + dv_dj * THETA) * corner.w;
+            // J = D R⁻¹, so dE/dD = dE/dJ R⁻ᵀ.
+            let gd = gj * corner.rinv.transpose();
+            for k in 0..3 {
+                t.cols[k] = gd.column(k).into_owned();
+            }
+        }
+        t
+    }
+
+    /// The energy at `x` and, with `grad`, its gradient by variable (projected on the sliding
+    /// planes); the least det J as well. The corners' terms are computed side by side natively,
+    /// then summed in corner order, so every build gives the same bits.
+    fn eval(&self, x: &[[f64; 3]], eps: f64, grad: Option<&mut [Vector3<f64>]>) -> (f64, f64) {
+        let want = grad.is_some();
+        let mut terms = self.terms.borrow_mut();
+        terms.resize(self.corners.len(), Term::default());
+        let work = |(t, c): (&mut Term, &Corner)| *t = Self::term(x, c, eps, want);
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            use rayon::prelude::*;
+            terms
+                .par_iter_mut()
+                .zip(&self.corners)
+                .with_min_len(2048)
+                .for_each(work);
+        }
+        #[cfg(target_arch = "wasm32")]
+        terms.iter_mut().zip(&self.corners).for_each(work);
+        let mut e = 0.0;
+        let mut min_det = f64::INFINITY;
+        let mut g = grad;
+        if let Some(g) = g.as_deref_mut() {
+            g.fill(Vector3::zeros());
+        }
+        for (t, corner) in terms.iter().zip(&self.corners) {
+            min_det = min_det.min(t.d);
+            e += t.e;
+            let Some(g) = g.as_deref_mut() else {
+                continue;
+            };
+            let var = &corner.vars;
             let mut g0 = Vector3::zeros();
             for k in 0..3 {
-                let col = gd.column(k).into_owned();
-                g0 -= col;
+                g0 -= t.cols[k];
                 if var[k + 1] != u32::MAX {
-                    g[var[k + 1] as usize] += col;
+                    g[var[k + 1] as usize] += t.cols[k];
                 }
             }
             if var[0] != u32::MAX {
