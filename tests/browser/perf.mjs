@@ -41,6 +41,14 @@ try {
           const r = window.repose.quality();
           return { evaluated: r.evaluated_ms, call: performance.now() - t };
         });
+        // "Refine for export" at knee flexion 90 deg (stepped by 10 deg, untangled; wasm is one
+        // thread, so the two candidates of the refinement run one after the other)
+        const refine = await page.evaluate(async () => {
+          window.repose.setPosture({ 'knee_r.flexion': 90 });
+          const t = performance.now();
+          const s = await window.repose.refine(10);
+          return { ms: performance.now() - t, steps: s.steps, relaxed: s.relaxed };
+        });
         const row = {
           model,
           backend: got,
@@ -55,6 +63,8 @@ try {
           frame_interval_ms_median: median(bench.interval),
           quality_ms: q.evaluated,
           quality_call_ms: q.call,
+          refine_knee90_ms: refine.ms,
+          refine_relaxed: refine.relaxed,
           console_errors: problems.length,
         };
         rows.push(row);
@@ -76,8 +86,8 @@ const out = {
 };
 writeFileSync(join(ARTIFACTS, 'perf.json'), `${JSON.stringify(out, null, 2)}\n`);
 const f = (v) => (v === null || v === undefined ? '–' : v < 10 ? v.toFixed(2) : v.toFixed(0));
-console.log('| model | backend | nodes | load ms | prepare ms | pose ms | frame work ms | frame interval ms | quality ms |');
-console.log('|---|---|---:|---:|---:|---:|---:|---:|---:|');
+console.log('| model | backend | nodes | load ms | prepare ms | pose ms | frame work ms | frame interval ms | quality ms | refine knee 90 ms |');
+console.log('|---|---|---:|---:|---:|---:|---:|---:|---:|---:|');
 for (const r of rows) {
-  console.log(`| ${r.model} | ${r.backend} | ${r.nodes} | ${f(r.load_ms)} | ${f(r.prepare_ms)} | ${f(r.pose_ms_median)} | ${f(r.frame_work_ms_median)} | ${f(r.frame_interval_ms_median)} | ${f(r.quality_ms)} |`);
+  console.log(`| ${r.model} | ${r.backend} | ${r.nodes} | ${f(r.load_ms)} | ${f(r.prepare_ms)} | ${f(r.pose_ms_median)} | ${f(r.frame_work_ms_median)} | ${f(r.frame_interval_ms_median)} | ${f(r.quality_ms)} | ${f(r.refine_knee90_ms)} |`);
 }
