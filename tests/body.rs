@@ -1463,6 +1463,42 @@ mod on_the_reference_body {
         }
     }
 
+    /// Hip external rotation 45 deg (the end of its range), stepped and refined: the refinement
+    /// used to leave a skin quad of the thigh folded (scaled Jacobian -0.24, measured; the pose had
+    /// it at -0.57), the hexes all at 0.2 or more; now the untangling raises folded shells too and
+    /// folds none, so the skin has no inverted element either.
+    #[test]
+    fn refining_hip_external_rotation_leaves_no_skin_folded() {
+        let b = standard();
+        let options = PrepareOptions::default();
+        let p = positioner();
+        let posture = Posture::new().with("hip_r.internal_rotation", -45.0);
+        let steps = repose::smoothing::steps_for(&posture, 10.0);
+        let mut x = p
+            .pose_stepped(&posture, Blend::Kriging, steps, &options)
+            .expect("poses");
+        let index = b.model.node_index();
+        let folded = |x: &[[f64; 3]]| {
+            b.model
+                .elements
+                .iter()
+                .filter(|e| matches!(e.kind, ElementKind::Quad4 | ElementKind::Tri3))
+                .filter(|e| {
+                    let p: Vec<[f64; 3]> = e.node_ids().iter().map(|id| x[index[id]]).collect();
+                    let q = repose::quality::element_quality(e.kind, &p).expect("shell");
+                    q.scaled_jacobian.is_nan() || q.scaled_jacobian <= 0.0
+                })
+                .count()
+        };
+        assert!(folded(&x) > 0, "the pose itself folds the skin");
+        refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+        assert_eq!(folded(&x), 0);
+        let worst = hex_sjs(&b.model, &x)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+    }
+
     /// Shoulder flexion 90 deg, stepped and refined: the refinement used to slide the humerus's
     /// lining in the tangent plane of the concave glenoid and leave two of its nodes 8.3 mm inside
     /// the scapula (measured); now no move takes a contact's slave node into its master, and every

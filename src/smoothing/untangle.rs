@@ -3,14 +3,17 @@
 //! move to where their hexes are untangled. The objective of a move is the sum over the hexes it
 //! touches of the untangling measure of [`crate::body::hex_tangle`] (every corner's normalised
 //! Jacobian short of the target, summed: 0 when all reach it), so a move that spoils a good
-//! neighbour pays for it.
+//! neighbour pays for it; in a model, shells (the skin) folded or nearly (scaled Jacobian below
+//! 0.05) count too, by how far short they are.
 //! Moves are pattern searches (14 directions, shrinking step) of single nodes, then of the movable
-//! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one).
+//! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one),
+//! and of each folded shell.
 //! Bones and other fixed nodes stay; a node given a plane (the skin's nodes in their tangent
 //! plane, nodes just moved out of a bone on its surface) slides in it; a node moved out of a bone
 //! may also move further out. No edge may shrink below a fifth of its length before untangling, so
-//! elements cannot collapse; no move may invert a hex that is not inverted, nor take a contact's
-//! slave node into its master's solids. Sweeps repeat while anything improves.
+//! elements cannot collapse; no move may invert a hex that is not inverted, fold a shell that is
+//! not folded, nor take a contact's slave node into its master's solids. Sweeps repeat while
+//! anything improves.
 
 use std::collections::HashMap;
 
@@ -34,8 +37,9 @@ pub struct UntangleReport {
 
 /// Untangle a posed model: the movable nodes are the soft tissue of the joint regions (`bone` has
 /// no segment for them, `region_of` a region); the nodes of shells (the skin) among them slide in
-/// the skin's tangent plane (the area-weighted normal of their shells where they are posed). Only
-/// the model's hex8 elements are looked at; elements whose node ids do not resolve are skipped.
+/// the skin's tangent plane (the area-weighted normal of their shells where they are posed). The
+/// model's hex8 elements and its shells are looked at; elements whose node ids do not resolve are
+/// skipped.
 pub fn untangle_model(
     model: &FeModel,
     bone: &[Option<u32>],
@@ -175,7 +179,7 @@ impl ModelMesh {
         let guard = Guard::new(solids, x.len());
         untangle_constrained(
             x,
-            &self.hexes,
+            (&self.hexes, &self.shells),
             &movable,
             (&slide, &outward, &guard),
             target,
@@ -304,6 +308,10 @@ fn merge_planes(planes: &mut Vec<(usize, [f64; 3])>, more: Vec<(usize, [f64; 3])
     }
 }
 
+/// The scaled Jacobian the untangling raises a shell (the skin) to when it is below; no move may
+/// fold a shell (scaled Jacobian 0 or less) that is not folded.
+const SKIN_TARGET: f64 = 0.05;
+
 /// Hex neighbourhoods around the bad hexes that [`refine_positions`] relaxes.
 const RELAX_RINGS: usize = 3;
 
@@ -428,6 +436,9 @@ struct Mesh<'a> {
     outward: &'a [bool],
     guard: &'a Guard<'a>,
     node_hexes: Vec<Vec<u32>>,
+    /// The shells (the skin) and, per node, those at it with a movable node.
+    shells: &'a [Vec<u32>],
+    node_shells: Vec<Vec<u32>>,
     /// Per node: the shortest allowed length of its edges.
     min_edge: Vec<f64>,
 }
@@ -457,18 +468,52 @@ impl Mesh<'_> {
         hs
     }
 
+    /// The shells at any node of `group`, each once.
+    fn shells_at(&self, group: &[usize]) -> Vec<u32> {
+        let mut ss: Vec<u32> = group
+            .iter()
+            .flat_map(|&v| self.node_shells[v].iter().copied())
+            .collect();
+        ss.sort_unstable();
+        ss.dedup();
+        ss
+    }
+
+    /// A shell's scaled Jacobian (-1 where undefined: degenerate).
+    fn shell_sj(&self, x: &[[f64; 3]], s: u32) -> f64 {
+        let f = &self.shells[s as usize];
+        let kind = if f.len() == 4 {
+            ElementKind::Quad4
+        } else {
+            ElementKind::Tri3
+        };
+        let p: Vec<[f64; 3]> = f.iter().map(|&v| x[v as usize]).collect();
+        match crate::quality::element_quality(kind, &p) {
+            Ok(q) if !q.scaled_jacobian.is_nan() => q.scaled_jacobian,
+            _ => -1.0,
+        }
+    }
+
     /// The sum of the untangling measures (see [`crate::body::hex_tangle`]: 0 when every corner
-    /// reaches the target, more negative the worse) of `hs`; `None` when a hex of `hs` marked
-    /// `upright` is inverted or an edge at a node of `group` is shorter than allowed.
+    /// reaches the target, more negative the worse) of `hs`, and of the shells `ss` short of
+    /// [`SKIN_TARGET`]; `None` when a hex of `hs` marked `upright` is inverted, a shell of `ss`
+    /// marked `upright` folded, or an edge at a node of `group` is shorter than allowed.
     fn tangle(
         &self,
         x: &[[f64; 3]],
         group: &[usize],
-        hs: &[u32],
+        (hs, ss): (&[u32], &[u32]),
         target: f64,
-        upright: &[bool],
+        (upright, flat): (&[bool], &[bool]),
     ) -> Option<f64> {
         let mut tangle = 0.0;
+        for (k, &s) in ss.iter().enumerate() {
+            let sj = self.shell_sj(x, s);
+            if flat[k] && sj <= 0.0 {
+                return None;
+            }
+            tangle += (sj - SKIN_TARGET).min(0.0);
+        }
         for (k, &h) in hs.iter().enumerate() {
             let (t, sj) = hex_tangle_and_sj(&self.points(x, h), target);
             if upright[k] && (sj.is_nan() || sj <= 0.0) {
@@ -492,9 +537,11 @@ impl Mesh<'_> {
     /// shrinking step while the untangling measure of their hexes improves. Whether it moved.
     fn search(&self, x: &mut [[f64; 3]], group: &[usize], target: f64, dirs: &[[f64; 3]]) -> bool {
         let hs = self.hexes_at(group);
-        // No move may invert a hex that is not inverted.
+        let ss = self.shells_at(group);
+        // No move may invert a hex that is not inverted, nor fold a shell that is not folded.
         let upright: Vec<bool> = hs.iter().map(|&h| self.sj(x, h) > 0.0).collect();
-        let Some(mut q) = self.tangle(x, group, &hs, target, &upright) else {
+        let flat: Vec<bool> = ss.iter().map(|&s| self.shell_sj(x, s) > 0.0).collect();
+        let Some(mut q) = self.tangle(x, group, (&hs, &ss), target, (&upright, &flat)) else {
             return false;
         };
         if q >= 0.0 {
@@ -544,7 +591,7 @@ impl Mesh<'_> {
                     offset[2] + step * d[2],
                 ];
                 place(x, o);
-                let Some(qn) = self.tangle(x, group, &hs, target, &upright) else {
+                let Some(qn) = self.tangle(x, group, (&hs, &ss), target, (&upright, &flat)) else {
                     continue;
                 };
                 if qn > q + 1e-12
@@ -591,14 +638,21 @@ pub fn untangle_sliding(
     max_sweeps: usize,
 ) -> UntangleReport {
     let guard = Guard::new(&[], x.len());
-    untangle_constrained(x, hexes, movable, (slide, &[], &guard), target, max_sweeps)
+    untangle_constrained(
+        x,
+        (hexes, &[]),
+        movable,
+        (slide, &[], &guard),
+        target,
+        max_sweeps,
+    )
 }
 
 /// As [`untangle_sliding`], a node `v` with `outward[v]` set moving in the half-space on the side
 /// of its plane that its normal points to (its plane or off it that way) instead of in the plane.
 fn untangle_constrained(
     x: &mut [[f64; 3]],
-    hexes: &[[u32; 8]],
+    (hexes, shells): (&[[u32; 8]], &[Vec<u32>]),
     movable: &[bool],
     (slide, outward, guard): (&[Option<[f64; 3]>], &[bool], &Guard),
     target: f64,
@@ -625,6 +679,19 @@ fn untangle_constrained(
     for l in &mut node_hexes {
         l.dedup();
     }
+    let mut node_shells: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (k, f) in shells.iter().enumerate() {
+        if f.iter().all(|&v| (v as usize) < n) {
+            for &v in f {
+                if movable.get(v as usize).copied().unwrap_or(false) {
+                    node_shells[v as usize].push(k as u32);
+                }
+            }
+        }
+    }
+    for l in &mut node_shells {
+        l.dedup();
+    }
     let mut min_edge = vec![0.0; n];
     for (v, list) in node_hexes.iter().enumerate() {
         let mut shortest = f64::INFINITY;
@@ -649,6 +716,8 @@ fn untangle_constrained(
         outward,
         guard,
         node_hexes,
+        shells,
+        node_shells,
         min_edge,
     };
     let count = |x: &[[f64; 3]]| -> (usize, usize) {
@@ -687,7 +756,14 @@ fn untangle_constrained(
         let bad: Vec<usize> = (0..hexes.len())
             .filter(|&h| valid[h] && mesh.sj(x, h as u32) < target)
             .collect();
-        if bad.is_empty() {
+        // Shells folded or nearly (with a node that may move).
+        let mut folded: Vec<u32> = (0..mesh.node_shells.len())
+            .flat_map(|v| mesh.node_shells[v].iter().copied())
+            .collect();
+        folded.sort_unstable();
+        folded.dedup();
+        folded.retain(|&f| mesh.shell_sj(x, f) < SKIN_TARGET);
+        if bad.is_empty() && folded.is_empty() {
             break;
         }
         report.sweeps += 1;
@@ -701,7 +777,25 @@ fn untangle_constrained(
             .collect();
         singles.sort_unstable();
         singles.dedup();
+        singles.extend(
+            folded
+                .iter()
+                .flat_map(|&f| shells[f as usize].iter().map(|&v| v as usize))
+                .filter(|&v| !mesh.node_hexes[v].is_empty()),
+        );
+        singles.sort_unstable();
+        singles.dedup();
         groups.extend(singles.into_iter().map(|v| vec![v]));
+        for &f in &folded {
+            let g: Vec<usize> = shells[f as usize]
+                .iter()
+                .map(|&v| v as usize)
+                .filter(|&v| !mesh.node_hexes[v].is_empty())
+                .collect();
+            if g.len() >= 2 {
+                groups.push(g);
+            }
+        }
         for &h in &bad {
             let hex = hexes[h];
             for face in FACES {
@@ -862,7 +956,7 @@ pub(super) mod tests {
             let guard = Guard::new(&[], x.len());
             let r = untangle_constrained(
                 &mut x,
-                &hexes,
+                (&hexes, &[]),
                 &movable,
                 (&slide, &outward, &guard),
                 0.2,
@@ -966,6 +1060,35 @@ pub(super) mod tests {
         let r = mesh.untangle(&mut x, 0.2, &[], &solids);
         assert_eq!((r.inverted_after, r.below_after), (0, 0), "{r:?}");
         assert_eq!(depth(&x), 0.0, "{:?}", x[21]);
+    }
+
+    #[test]
+    fn no_move_folds_a_shell_that_was_not() {
+        // Node 21 alone movable, pushed past its neighbours, and a shell through it and three fixed
+        // nodes: upright there, folded where the untangling would put node 21 knowing no shell.
+        let (mut x, hexes, _) = block();
+        let mut movable = vec![false; x.len()];
+        movable[21] = true;
+        x[21] = [2.4, 2.3, 2.2];
+        let shells = vec![vec![21, 2, 0, 46]];
+        let guard = Guard::new(&[], x.len());
+        let sj = |x: &[[f64; 3]]| {
+            let p: Vec<[f64; 3]> = shells[0].iter().map(|&v| x[v as usize]).collect();
+            crate::quality::element_quality(ElementKind::Quad4, &p)
+                .expect("a quad")
+                .scaled_jacobian
+        };
+        assert!(sj(&x) > 0.5);
+        let run = |x: &mut [[f64; 3]], shells: &[Vec<u32>]| {
+            untangle_constrained(x, (&hexes, shells), &movable, (&[], &[], &guard), 0.2, 20)
+        };
+        let mut blind = x.clone();
+        let r = run(&mut blind, &[]);
+        assert_eq!(r.inverted_after, 0, "{r:?}");
+        assert!(sj(&blind) < 0.0, "{}", sj(&blind));
+        let r = run(&mut x, &shells);
+        assert!(sj(&x) > 0.0, "{} at {:?}", sj(&x), x[21]);
+        assert!(r.inverted_after < r.inverted_before, "{r:?}");
     }
 
     #[test]
