@@ -3,8 +3,8 @@
 //! move to where their hexes are untangled. The objective of a move is the sum over the hexes it
 //! touches of the untangling measure of [`crate::body::hex_tangle`] (every corner's normalised
 //! Jacobian short of the target, summed: 0 when all reach it), so a move that spoils a good
-//! neighbour pays for it; in a model, shells (the skin) folded or nearly (scaled Jacobian below
-//! 0.05) count too, by how far short they are.
+//! neighbour pays for it; in a model, shells (the skin) below a scaled Jacobian of 0.2 count too,
+//! by how far short they are.
 //! Moves are pattern searches (14 directions, shrinking step) of single nodes, then of the movable
 //! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one),
 //! and of each folded shell.
@@ -310,7 +310,7 @@ fn merge_planes(planes: &mut Vec<(usize, [f64; 3])>, more: Vec<(usize, [f64; 3])
 
 /// The scaled Jacobian the untangling raises a shell (the skin) to when it is below; no move may
 /// fold a shell (scaled Jacobian 0 or less) that is not folded.
-const SKIN_TARGET: f64 = 0.05;
+const SKIN_TARGET: f64 = 0.2;
 
 /// Hex neighbourhoods around the bad hexes that [`refine_positions`] relaxes.
 const RELAX_RINGS: usize = 3;
@@ -756,7 +756,7 @@ fn untangle_constrained(
         let bad: Vec<usize> = (0..hexes.len())
             .filter(|&h| valid[h] && mesh.sj(x, h as u32) < target)
             .collect();
-        // Shells folded or nearly (with a node that may move).
+        // Shells below their target (with a node that may move).
         let mut folded: Vec<u32> = (0..mesh.node_shells.len())
             .flat_map(|v| mesh.node_shells[v].iter().copied())
             .collect();
