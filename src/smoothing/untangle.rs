@@ -199,15 +199,7 @@ impl ModelMesh {
             worst = worst.min(sj);
         }
         for f in &self.shells {
-            let kind = if f.len() == 4 {
-                ElementKind::Quad4
-            } else {
-                ElementKind::Tri3
-            };
-            let p: Vec<[f64; 3]> = f.iter().map(|&v| x[v as usize]).collect();
-            if let Ok(q) = crate::quality::element_quality(kind, &p) {
-                inverted += usize::from(nan(q.scaled_jacobian) <= 0.0);
-            }
+            inverted += usize::from(shell_sj(x, f) <= 0.0);
         }
         (inverted, below, -worst)
     }
@@ -393,6 +385,21 @@ const FACES: [[usize; 4]; 6] = [
     [1, 2, 6, 5],
 ];
 
+/// A shell's scaled Jacobian at `x` (a quad for 4 nodes, else a triangle; -1 where it is undefined:
+/// degenerate).
+fn shell_sj(x: &[[f64; 3]], shell: &[u32]) -> f64 {
+    let kind = if shell.len() == 4 {
+        ElementKind::Quad4
+    } else {
+        ElementKind::Tri3
+    };
+    let p: Vec<[f64; 3]> = shell.iter().map(|&v| x[v as usize]).collect();
+    match crate::quality::element_quality(kind, &p) {
+        Ok(q) if !q.scaled_jacobian.is_nan() => q.scaled_jacobian,
+        _ => -1.0,
+    }
+}
+
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -457,41 +464,19 @@ impl Mesh<'_> {
         }
     }
 
-    /// The hexes at any node of `group`, each once.
-    fn hexes_at(&self, group: &[usize]) -> Vec<u32> {
-        let mut hs: Vec<u32> = group
+    /// The elements of `per_node` (hexes or shells by node) at any node of `group`, each once.
+    fn at(per_node: &[Vec<u32>], group: &[usize]) -> Vec<u32> {
+        let mut found: Vec<u32> = group
             .iter()
-            .flat_map(|&v| self.node_hexes[v].iter().copied())
+            .flat_map(|&v| per_node[v].iter().copied())
             .collect();
-        hs.sort_unstable();
-        hs.dedup();
-        hs
+        found.sort_unstable();
+        found.dedup();
+        found
     }
 
-    /// The shells at any node of `group`, each once.
-    fn shells_at(&self, group: &[usize]) -> Vec<u32> {
-        let mut ss: Vec<u32> = group
-            .iter()
-            .flat_map(|&v| self.node_shells[v].iter().copied())
-            .collect();
-        ss.sort_unstable();
-        ss.dedup();
-        ss
-    }
-
-    /// A shell's scaled Jacobian (-1 where undefined: degenerate).
     fn shell_sj(&self, x: &[[f64; 3]], s: u32) -> f64 {
-        let f = &self.shells[s as usize];
-        let kind = if f.len() == 4 {
-            ElementKind::Quad4
-        } else {
-            ElementKind::Tri3
-        };
-        let p: Vec<[f64; 3]> = f.iter().map(|&v| x[v as usize]).collect();
-        match crate::quality::element_quality(kind, &p) {
-            Ok(q) if !q.scaled_jacobian.is_nan() => q.scaled_jacobian,
-            _ => -1.0,
-        }
+        shell_sj(x, &self.shells[s as usize])
     }
 
     /// The sum of the untangling measures (see [`crate::body::hex_tangle`]: 0 when every corner
@@ -536,8 +521,8 @@ impl Mesh<'_> {
     /// Pattern search: translate the nodes of `group` together along 14 directions with a
     /// shrinking step while the untangling measure of their hexes improves. Whether it moved.
     fn search(&self, x: &mut [[f64; 3]], group: &[usize], target: f64, dirs: &[[f64; 3]]) -> bool {
-        let hs = self.hexes_at(group);
-        let ss = self.shells_at(group);
+        let hs = Self::at(&self.node_hexes, group);
+        let ss = Self::at(&self.node_shells, group);
         // No move may invert a hex that is not inverted, nor fold a shell that is not folded.
         let upright: Vec<bool> = hs.iter().map(|&h| self.sj(x, h) > 0.0).collect();
         let flat: Vec<bool> = ss.iter().map(|&s| self.shell_sj(x, s) > 0.0).collect();
