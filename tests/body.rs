@@ -1431,6 +1431,14 @@ mod on_the_reference_body {
         }
     }
 
+    /// One motion set to `deg`, reached in steps of at most 10 deg (as `--stepped 10`).
+    fn stepped_10(p: &Positioner, motion: &str, deg: f64) -> Vec<[f64; 3]> {
+        let posture = Posture::new().with(motion, deg);
+        let steps = repose::smoothing::steps_for(&posture, 10.0);
+        p.pose_stepped(&posture, Blend::Kriging, steps, &PrepareOptions::default())
+            .expect("poses")
+    }
+
     /// Elbow flexion 90 deg, stepped: the untangling alone leaves two hexes of the flesh at the
     /// elbow pit below a scaled Jacobian of 0.2 (0.16, measured); with the tissue around them
     /// relaxed first (an elastic energy against the rest shape, `smoothing::relax`) the refinement
@@ -1438,13 +1446,8 @@ mod on_the_reference_body {
     #[test]
     fn relaxing_the_tissue_first_takes_elbow_flexion_to_90_deg() {
         let b = standard();
-        let options = PrepareOptions::default();
         let p = positioner();
-        let posture = Posture::new().with("elbow_r.flexion", 90.0);
-        let steps = repose::smoothing::steps_for(&posture, 10.0);
-        let mut x = p
-            .pose_stepped(&posture, Blend::Kriging, steps, &options)
-            .expect("poses");
+        let mut x = stepped_10(p, "elbow_r.flexion", 90.0);
         let before = x.clone();
         let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
         assert!(q.relaxed, "{q:?}");
@@ -1470,13 +1473,8 @@ mod on_the_reference_body {
     #[test]
     fn refining_hip_external_rotation_leaves_no_skin_folded() {
         let b = standard();
-        let options = PrepareOptions::default();
         let p = positioner();
-        let posture = Posture::new().with("hip_r.internal_rotation", -45.0);
-        let steps = repose::smoothing::steps_for(&posture, 10.0);
-        let mut x = p
-            .pose_stepped(&posture, Blend::Kriging, steps, &options)
-            .expect("poses");
+        let mut x = stepped_10(p, "hip_r.internal_rotation", -45.0);
         let index = b.model.node_index();
         let folded = |x: &[[f64; 3]]| {
             b.model
@@ -1506,13 +1504,8 @@ mod on_the_reference_body {
     #[test]
     fn refining_shoulder_flexion_leaves_no_tissue_inside_a_bone() {
         let b = standard();
-        let options = PrepareOptions::default();
         let p = positioner();
-        let posture = Posture::new().with("shoulder_r.flexion", 90.0);
-        let steps = repose::smoothing::steps_for(&posture, 10.0);
-        let mut x = p
-            .pose_stepped(&posture, Blend::Kriging, steps, &options)
-            .expect("poses");
+        let mut x = stepped_10(p, "shoulder_r.flexion", 90.0);
         let contacts = repose::io::keyword::contact_sides(&b.model);
         let tol = repose::smoothing::PUSH_OUT_TOL;
         let deepest = |x: &[[f64; 3]]| {

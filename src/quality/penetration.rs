@@ -87,28 +87,26 @@ pub fn penetrations(
         .collect()
 }
 
-/// Move the slave nodes of `contacts` that lie inside their master side (deeper than `tol`) and
-/// that `movable` allows to move out onto its outer surface (the nearest point of it), contact by
-/// contact in order. The nodes that moved with the unit direction each moved in (the surface's
-/// outward normal there), by node index, each once (the last move).
+/// Move the slave nodes of each master side of `solids` (built from a model's contacts with
+/// [`MasterSolid::new`], and taken as they lie: their own nodes should not be among those that
+/// move) that lie inside it (deeper than `tol`) and that `movable` allows to move out onto its outer
+/// surface (the nearest point of it), side by side in order. The nodes that moved with the unit
+/// direction each moved in (the surface's outward normal there), by node index, each once (the last
+/// move).
 pub fn push_out(
-    model: &FeModel,
-    contacts: &[ContactSides],
+    solids: &[MasterSolid],
     x: &mut [[f64; 3]],
     movable: &[bool],
     tol: f64,
 ) -> Vec<(usize, [f64; 3])> {
-    let index = model.node_index();
-    let mut moved: HashMap<usize, [f64; 3]> = HashMap::new();
-    for c in contacts {
-        for (i, q, depth) in inside(model, &index, c, x) {
-            if depth > tol && movable.get(i).copied().unwrap_or(false) {
-                let d = sub(q, x[i]);
-                x[i] = q;
-                moved.insert(i, d.map(|v| v / depth));
-            }
-        }
+    let mut moved = HashMap::new();
+    for solid in solids {
+        solid.push_out(x, movable, tol, &mut moved);
     }
+    by_node(moved)
+}
+
+fn by_node(moved: HashMap<usize, [f64; 3]>) -> Vec<(usize, [f64; 3])> {
     let mut out: Vec<(usize, [f64; 3])> = moved.into_iter().collect();
     out.sort_unstable_by_key(|m| m.0);
     out
@@ -243,6 +241,27 @@ impl MasterSolid {
         })
     }
 
+    /// Move the slave nodes deeper inside than `tol` that `movable` allows onto the nearest point
+    /// of the outer surface, recording in `moved` the unit direction each moved in.
+    fn push_out(
+        &self,
+        x: &mut [[f64; 3]],
+        movable: &[bool],
+        tol: f64,
+        moved: &mut HashMap<usize, [f64; 3]>,
+    ) {
+        for &i in &self.slave_nodes {
+            if !movable.get(i).copied().unwrap_or(false) {
+                continue;
+            }
+            let Some(&p) = x.get(i) else { continue };
+            if let Some((q, depth)) = self.depth(p).filter(|&(_, d)| d > tol) {
+                x[i] = q;
+                moved.insert(i, sub(q, p).map(|v| v / depth));
+            }
+        }
+    }
+
     /// Whether `p` lies in a solid of the master side (boundary included).
     pub fn contains(&self, p: V3) -> bool {
         self.tet_tree
@@ -352,7 +371,12 @@ mod tests {
         let mut x = m.positions();
         let mut movable = vec![true; x.len()];
         movable[10] = false;
-        let moved = push_out(&m, &sides(), &mut x, &movable, 1e-6);
+        let index = m.node_index();
+        let solids: Vec<MasterSolid> = sides()
+            .iter()
+            .filter_map(|c| MasterSolid::new(&m, &index, c, &x))
+            .collect();
+        let moved = push_out(&solids, &mut x, &movable, 1e-6);
         assert_eq!(moved.len(), 2);
         assert_eq!(moved[0].0, 8);
         assert!((0..3).all(|c| (moved[0].1[c] - [0.0, 0.0, 1.0][c]).abs() < 1e-12));

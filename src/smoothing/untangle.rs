@@ -250,12 +250,13 @@ pub fn refine_positions(
         .enumerate()
         .map(|(i, &soft)| soft || (bone.get(i).is_some_and(Option::is_some) && !on_bone[i]))
         .collect();
-    // The bones stay where the pose put them: their solids are built once.
+    // The bones stay where the pose put them: their solids are built once, for the moves out
+    // and the untangling's guard.
     let solids: Vec<MasterSolid> = contacts
         .iter()
         .filter_map(|c| MasterSolid::new(model, &index, c, x))
         .collect();
-    let pushed = crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL);
+    let pushed = crate::quality::push_out(&solids, x, &push_movable, PUSH_OUT_TOL);
     // Two ways from here, the better kept: untangle at once, or relax the tissue around the bad
     // hexes first (tissue squeezed into a bend flows out of it; but the relaxed state can leave
     // the untangling less to work with). Natively they run side by side.
@@ -270,7 +271,7 @@ pub fn refine_positions(
         let mut planes = pushed.clone();
         merge_planes(
             &mut planes,
-            crate::quality::push_out(model, &contacts, x, &push_movable, PUSH_OUT_TOL),
+            crate::quality::push_out(&solids, x, &push_movable, PUSH_OUT_TOL),
         );
         (mesh.untangle(x, target, &planes, &solids), planes.len())
     };
@@ -677,6 +678,10 @@ fn untangle_constrained(
     for l in &mut node_shells {
         l.dedup();
     }
+    // The shells with a node that may move, each once.
+    let mut live_shells: Vec<u32> = node_shells.iter().flatten().copied().collect();
+    live_shells.sort_unstable();
+    live_shells.dedup();
     let mut min_edge = vec![0.0; n];
     for (v, list) in node_hexes.iter().enumerate() {
         let mut shortest = f64::INFINITY;
@@ -742,66 +747,45 @@ fn untangle_constrained(
             .filter(|&h| valid[h] && mesh.sj(x, h as u32) < target)
             .collect();
         // Shells below their target (with a node that may move).
-        let mut folded: Vec<u32> = (0..mesh.node_shells.len())
-            .flat_map(|v| mesh.node_shells[v].iter().copied())
+        let folded: Vec<u32> = live_shells
+            .iter()
+            .copied()
+            .filter(|&f| mesh.shell_sj(x, f) < SKIN_TARGET)
             .collect();
-        folded.sort_unstable();
-        folded.dedup();
-        folded.retain(|&f| mesh.shell_sj(x, f) < SKIN_TARGET);
         if bad.is_empty() && folded.is_empty() {
             break;
         }
         report.sweeps += 1;
-        // Single nodes first, then the movable nodes of each bad hex's faces and of the whole hex
-        // moved together (a sheared or folded layer needs its nodes to move as one).
-        let mut groups: Vec<Vec<usize>> = Vec::new();
-        let mut singles: Vec<usize> = bad
-            .iter()
-            .flat_map(|&h| hexes[h].iter().map(|&v| v as usize))
-            .filter(|&v| !mesh.node_hexes[v].is_empty())
-            .collect();
-        singles.sort_unstable();
-        singles.dedup();
-        singles.extend(
-            folded
+        // Single nodes first, then the movable nodes of each folded shell, of each bad hex's faces
+        // and of the whole hex moved together (a sheared or folded layer needs its nodes to move
+        // as one).
+        let live = |nodes: &mut dyn Iterator<Item = &u32>| -> Vec<usize> {
+            nodes
+                .map(|&v| v as usize)
+                .filter(|&v| !mesh.node_hexes[v].is_empty())
+                .collect()
+        };
+        let mut singles = live(
+            &mut bad
                 .iter()
-                .flat_map(|&f| shells[f as usize].iter().map(|&v| v as usize))
-                .filter(|&v| !mesh.node_hexes[v].is_empty()),
+                .flat_map(|&h| &hexes[h])
+                .chain(folded.iter().flat_map(|&f| &shells[f as usize])),
         );
         singles.sort_unstable();
         singles.dedup();
-        groups.extend(singles.into_iter().map(|v| vec![v]));
-        for &f in &folded {
-            let g: Vec<usize> = shells[f as usize]
-                .iter()
-                .map(|&v| v as usize)
-                .filter(|&v| !mesh.node_hexes[v].is_empty())
-                .collect();
-            if g.len() >= 2 {
-                groups.push(g);
-            }
-        }
+        let mut groups: Vec<Vec<usize>> = singles.into_iter().map(|v| vec![v]).collect();
+        let mut together = folded
+            .iter()
+            .map(|&f| live(&mut shells[f as usize].iter()))
+            .collect::<Vec<_>>();
         for &h in &bad {
             let hex = hexes[h];
             for face in FACES {
-                let g: Vec<usize> = face
-                    .iter()
-                    .map(|&l| hex[l] as usize)
-                    .filter(|&v| !mesh.node_hexes[v].is_empty())
-                    .collect();
-                if g.len() >= 2 {
-                    groups.push(g);
-                }
+                together.push(live(&mut face.iter().map(|&l| &hex[l])));
             }
-            let g: Vec<usize> = hex
-                .iter()
-                .map(|&v| v as usize)
-                .filter(|&v| !mesh.node_hexes[v].is_empty())
-                .collect();
-            if g.len() >= 2 {
-                groups.push(g);
-            }
+            together.push(live(&mut hex.iter()));
         }
+        groups.extend(together.into_iter().filter(|g| g.len() >= 2));
         let mut any = false;
         for g in &groups {
             if mesh.search(x, g, target, &dirs) {
