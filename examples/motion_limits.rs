@@ -1,20 +1,31 @@
 //! The limit of every motion on a model: for each settable motion and direction, the largest angle
-//! (in steps of `--step` degrees, up to the end of its normal range) with no inverted element
-//! (hex or shell) and every hex's scaled Jacobian at least 0.2, for plain kriging (the blend table)
-//! and for the refined pose (`repose pose --stepped STEP --untangle`), the deepest contact
-//! penetration at the refined limit, and at the first angle that fails, what the worst hex touches.
-//! Prints Markdown.
+//! (up to the end of its normal range) with no inverted element (hex or shell) and every hex's
+//! scaled Jacobian at least 0.2, for plain kriging (the blend table) and for the refined pose
+//! (`repose pose --stepped STEP --untangle`), the deepest contact penetration at the refined limit,
+//! and at the first angle that fails, what the worst hex touches and how close the bones that the
+//! motion moves come to those it does not (bone meeting bone is a limit no tissue move can lift).
+//! The range is walked in equal steps of at most `--step` degrees; between the last angle that
+//! passes and the first that fails, the limit is then bisected to `--resolution` degrees (each
+//! angle posed as `repose pose --set MOTION=ANGLE` would pose it; 0: no bisection). Prints Markdown.
 //!
-//! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--only MOTION] [--feed]`
-//! (`--feed`: each step starts from the untangled positions of the step before)
+//! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--resolution 1]
+//!  [--only MOTION] [--feed]` (`--feed`: each step of the walk starts from the untangled positions
+//! of the step before; the bisection does not feed)
 
 use std::collections::{BTreeSet, HashMap};
 
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use repose::anatomy::Binding;
 use repose::kinematics::{Catalog, Posture};
 use repose::model::{ElementKind, FeModel, PartKind};
 use repose::quality::element_quality;
-use repose::smoothing::{refine_positions, Blend, Positioner, PrepareOptions};
+use repose::smoothing::{refine_positions, steps_for, Blend, Positioner, PrepareOptions};
+
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+/// What a walk calls after every angle `k` of its grid with the positions there; false stops it.
+type Each<'a> = dyn FnMut(usize, &mut Vec<[f64; 3]>) -> bool + 'a;
+/// A walk over the grid of angles.
+type Walk<'a> = dyn FnMut(&mut Each) -> Res<()> + 'a;
 
 /// Inverted elements, the worst hex scaled Jacobian and that hex's index.
 fn judge(model: &FeModel, index: &HashMap<u64, usize>, x: &[[f64; 3]]) -> (usize, f64, usize) {
@@ -43,13 +54,14 @@ fn judge(model: &FeModel, index: &HashMap<u64, usize>, x: &[[f64; 3]]) -> (usize
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
-    let path = args
-        .next()
-        .ok_or("usage: motion_limits BODY.glb [--step DEG] [--only MOTION] [--feed]")?;
-    let (mut step, mut only, mut feed) = (10.0_f64, None::<String>, false);
+    let path = args.next().ok_or(
+        "usage: motion_limits BODY.glb [--step DEG] [--resolution DEG] [--only MOTION] [--feed]",
+    )?;
+    let (mut step, mut resolution, mut only, mut feed) = (10.0_f64, 1.0_f64, None::<String>, false);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--step" => step = args.next().ok_or("--step DEG")?.parse()?,
+            "--resolution" => resolution = args.next().ok_or("--resolution DEG")?.parse()?,
             "--only" => only = Some(args.next().ok_or("--only MOTION")?),
             "--feed" => feed = true,
             other => return Err(format!("unknown argument {other}").into()),
@@ -109,8 +121,39 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ok = |(inv, sj, _): (usize, f64, usize)| inv == 0 && sj >= 0.2;
     let contacts = repose::io::keyword::contact_sides(&model);
     let tol = repose::smoothing::tolerance(&model);
-    println!("| motion | direction | normal range end | plain: limit | refined: limit | deepest contact penetration there, mm | refined fails at | worst hex there |");
-    println!("|---|---|---|---|---|---|---|---|");
+    let rest: Vec<[f64; 3]> = model.nodes.iter().map(|n| n.pos).collect();
+    // How close the bone nodes the pose moved come to the bone nodes it left: the distance, that
+    // pair's distance at rest and their bones.
+    let bone_gap = |x: &[[f64; 3]]| -> Option<(f64, f64, String)> {
+        let (mut moved, mut still) = (Vec::new(), Vec::new());
+        for (i, b) in bone_part.iter().enumerate() {
+            if b.is_some() {
+                let d: f64 = (0..3).map(|c| (x[i][c] - rest[i][c]).powi(2)).sum();
+                if d > 1e-12 {
+                    moved.push(i)
+                } else {
+                    still.push(i)
+                }
+            }
+        }
+        let at: Vec<[f64; 3]> = still.iter().map(|&i| x[i]).collect();
+        if at.is_empty() {
+            return None;
+        }
+        let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&at);
+        let (d, i, j) = moved
+            .iter()
+            .map(|&i| {
+                let n = tree.nearest_one::<SquaredEuclidean>(&x[i]);
+                (n.distance, i, still[n.item as usize])
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        let r: f64 = (0..3).map(|c| (rest[i][c] - rest[j][c]).powi(2)).sum();
+        let bones = [i, j].map(|k| bone_part[k].map_or("?", |b| title[&b]));
+        Some((d.sqrt(), r.sqrt(), bones.join(" - ")))
+    };
+    println!("| motion | direction | normal range end | plain | rotation-aware | stepped | refined | deepest contact penetration there, mm | refined fails at | worst hex there | closest bone approach there, mm (at rest) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (_, m) in catalog.motions().filter(|(_, m)| m.coupled.is_none()) {
         if only.as_deref().is_some_and(|o| o != m.id) {
             continue;
@@ -123,55 +166,153 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if end <= 0.0 {
                 continue;
             }
+            let posture = |a: f64| Posture::new().with(&m.id, a);
             // Equal steps of at most `step` to the range end, as `--stepped STEP` walks it.
             let n = (end / step).ceil() as usize;
             let angle = |k: usize| sign * end * k as f64 / n as f64;
-            // Plain: the blend table at each angle.
-            let mut plain = 0.0;
-            for k in 1..=n {
-                let x = p.pose(&Posture::new().with(&m.id, angle(k)))?;
-                if !ok(judge(&model, &index, &x)) {
-                    break;
+            type Judged = Result<(bool, Vec<[f64; 3]>), Box<dyn std::error::Error>>;
+            // The angle between a last pass and a first fail, bisected to `resolution`, with the
+            // positions of the last pass and of the last fail the bisection posed.
+            let bisect = |mut pass: f64, mut fail: f64, at: &dyn Fn(f64) -> Judged| {
+                let (mut pass_x, mut fail_x) = (None, None);
+                while resolution > 0.0 && (fail - pass).abs() > resolution {
+                    let mid = 0.5 * (pass + fail);
+                    let (good, x) = at(mid)?;
+                    if good {
+                        (pass, pass_x) = (mid, Some(x));
+                    } else {
+                        (fail, fail_x) = (mid, Some(x));
+                    }
                 }
-                plain = angle(k);
-            }
-            // Refined: one walk in steps, untangling a copy at every angle.
-            let (mut refined, mut fail, mut deepest) = (0.0, None, 0.0_f64);
-            let posture = Posture::new().with(&m.id, angle(n));
-            let mut bad: Option<String> = None;
-            p.pose_stepped_each(&posture, Blend::Kriging, n, &options, &mut |k, x| {
-                let mut y = x.clone();
-                refine_positions(&model, &p.bone, &p.prepared.region_of, &mut y, 0.2);
-                if feed {
-                    x.clone_from(&y);
+                Ok::<_, Box<dyn std::error::Error>>((pass, fail, pass_x, fail_x))
+            };
+            // The limit of one way of posing: the walk's last angle that passes, then bisected
+            // towards its first that fails, each angle of the bisection posed on its own as
+            // `repose pose --set MOTION=ANGLE` would pose it.
+            type Limit = (
+                f64,
+                Option<f64>,
+                Option<Vec<[f64; 3]>>,
+                Option<Vec<[f64; 3]>>,
+            );
+            let limit = |walk: &mut Walk, at: &dyn Fn(f64) -> Judged| -> Res<Limit> {
+                let (mut pass, mut fail) = (0.0, None);
+                let (mut pass_x, mut fail_x) = (None, None);
+                walk(&mut |k, x| {
+                    let good = ok(judge(&model, &index, x));
+                    if good {
+                        (pass, pass_x) = (angle(k), Some(x.clone()));
+                    } else {
+                        (fail, fail_x) = (Some(angle(k)), Some(x.clone()));
+                    }
+                    good
+                })?;
+                if let Some(f) = fail {
+                    let (a, b, px, fx) = bisect(pass, f, at)?;
+                    (pass, fail) = (a, Some(b));
+                    pass_x = px.or(pass_x);
+                    fail_x = fx.or(fail_x);
                 }
-                let j = judge(&model, &index, &y);
-                if ok(j) {
-                    refined = angle(k);
-                    deepest = repose::quality::penetrations(&model, &contacts, &y, tol)
-                        .iter()
-                        .map(|q| q.deepest_mm)
-                        .fold(0.0, f64::max);
-                    true
-                } else {
-                    fail = Some(angle(k));
-                    bad = Some(format!(
+                Ok((pass, fail, pass_x, fail_x))
+            };
+            // One pose per angle (plain, rotation-aware): the grid walked by posing each angle.
+            let grid = |at: &dyn Fn(f64) -> Judged| {
+                limit(
+                    &mut |each| {
+                        for k in 1..=n {
+                            let (_, mut x) = at(angle(k))?;
+                            if !each(k, &mut x) {
+                                break;
+                            }
+                        }
+                        Ok(())
+                    },
+                    at,
+                )
+            };
+            let plain_at = |a: f64| -> Judged {
+                let x = p.pose(&posture(a))?;
+                Ok((ok(judge(&model, &index, &x)), x))
+            };
+            let aware_at = |a: f64| -> Judged {
+                let x = p.pose_stepped(&posture(a), Blend::RotationAware, 1, &options)?;
+                Ok((ok(judge(&model, &index, &x)), x))
+            };
+            let plain = grid(&plain_at)?.0;
+            let aware = grid(&aware_at)?.0;
+            // Stepped, and stepped and refined: one walk in steps (refining a copy at every angle).
+            let stepped = |refine: bool| {
+                let at = |a: f64| -> Judged {
+                    let q = posture(a);
+                    let mut x =
+                        p.pose_stepped(&q, Blend::Kriging, steps_for(&q, step), &options)?;
+                    if refine {
+                        refine_positions(&model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+                    }
+                    Ok((ok(judge(&model, &index, &x)), x))
+                };
+                limit(
+                    &mut |each| {
+                        p.pose_stepped_each(
+                            &posture(angle(n)),
+                            Blend::Kriging,
+                            n,
+                            &options,
+                            &mut |k, x| {
+                                if !refine {
+                                    return each(k, x);
+                                }
+                                let mut y = x.clone();
+                                refine_positions(
+                                    &model,
+                                    &p.bone,
+                                    &p.prepared.region_of,
+                                    &mut y,
+                                    0.2,
+                                );
+                                if feed {
+                                    x.clone_from(&y);
+                                }
+                                each(k, &mut y)
+                            },
+                        )?;
+                        Ok(())
+                    },
+                    &at,
+                )
+            };
+            let stepped_only = stepped(false)?.0;
+            let (refined, fail, pass_x, fail_x) = stepped(true)?;
+            let deepest = pass_x.map_or(0.0, |x| {
+                repose::quality::penetrations(&model, &contacts, &x, tol)
+                    .iter()
+                    .map(|q| q.deepest_mm)
+                    .fold(0.0, f64::max)
+            });
+            let (bad, gap) = match fail_x {
+                Some(y) => {
+                    let j = judge(&model, &index, &y);
+                    let gap = bone_gap(&y)
+                        .map_or("-".to_string(), |(d, r, b)| format!("{b}: {d:.1} ({r:.1})"));
+                    let bad = format!(
                         "{} inverted, min SJ {:.2}; worst: {}",
                         j.0,
                         j.1,
                         describe(j.2)
-                    ));
-                    false
+                    );
+                    (bad, gap)
                 }
-            })?;
+                None => ("none to the end of the range".into(), "-".into()),
+            };
             println!(
-                "| {} | {name} | {} | {} | {} | {deepest:.1} | {} | {} |",
+                "| {} | {name} | {} | {} | {} | {} | {} | {deepest:.1} | {} | {bad} | {gap} |",
                 m.id,
                 sign * end,
                 deg(plain),
+                deg(aware),
+                deg(stepped_only),
                 deg(refined),
                 fail.map_or("-".to_string(), deg),
-                bad.unwrap_or_else(|| "none to the end of the range".into())
             );
         }
     }
