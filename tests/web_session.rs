@@ -312,6 +312,75 @@ fn a_glb_with_a_cached_table_opens_prepared() {
     assert!(w.contains("cached blend table is not used"), "{w}");
 }
 
+/// A slider move poses again only the nodes on segments that moved (the view uploads those), and
+/// the positions equal the library's full pose bit for bit after every move.
+#[test]
+#[allow(clippy::single_range_in_vec_init)] // runs of node indices, one run long
+fn a_move_poses_only_what_moved_and_equals_a_full_pose() {
+    let mut s = session();
+    let n = s.positions().len();
+    assert_eq!(s.take_changed(), [0..n], "everything, at first");
+    assert_eq!(s.take_changed(), []);
+    let (model, att) = fegltf::read_glb_with(glb()).expect("reads");
+    let binding = Binding::from_value(&att["binding"]).expect("binding");
+    let cat = Catalog::builtin().expect("catalog");
+    let p = Positioner::from_cache(
+        &cat,
+        &model,
+        &binding,
+        &PrepareOptions::default(),
+        prepared(),
+    )
+    .expect("the page's table");
+    let mut posture = Posture::new();
+    for (m, a) in [
+        ("knee_r.flexion", 30.0),
+        ("knee_r.flexion", 45.0),
+        ("elbow_l.flexion", 60.0),
+        ("knee_r.flexion", 50.0),
+    ] {
+        let before = s.positions().to_vec();
+        s.set_angle(m, a).expect("set");
+        s.pose().expect("poses");
+        posture = posture.with(m, a);
+        let full = p.pose(&posture).expect("pose");
+        assert!(
+            s.positions()
+                .iter()
+                .zip(&full)
+                .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)),
+            "{m} {a}: the same bits as a full pose"
+        );
+        let changed = s.take_changed();
+        let count: usize = changed.iter().map(|r| r.len()).sum();
+        assert!(
+            count > 0 && count < n / 2 && changed.len() < 20,
+            "{m}: {count} of {n} nodes in {} runs",
+            changed.len()
+        );
+        assert!((0..n)
+            .filter(|i| !changed.iter().any(|r| r.contains(i)))
+            .all(|i| s.positions()[i] == before[i]));
+    }
+    s.pose().expect("poses");
+    assert_eq!(s.take_changed(), [], "the same posture again: nothing");
+    // Rotation-aware poses every node; back to kriging, every node again, as a full pose.
+    s.set_rotation_aware(true);
+    s.pose().expect("poses");
+    assert_eq!(s.take_changed(), [0..n]);
+    s.set_rotation_aware(false);
+    s.pose().expect("poses");
+    assert_eq!(s.take_changed(), [0..n]);
+    assert_eq!(s.positions(), p.pose(&posture).expect("pose").as_slice());
+    // Positions adopted from elsewhere are all new, and the next pose is a full one.
+    let flat: Vec<f64> = s.positions().iter().flatten().map(|c| c + 1.0).collect();
+    s.adopt_positions(&flat).expect("adopts");
+    assert_eq!(s.take_changed(), [0..n]);
+    s.pose().expect("poses");
+    assert_eq!(s.take_changed(), [0..n]);
+    assert_eq!(s.positions(), p.pose(&posture).expect("pose").as_slice());
+}
+
 #[test]
 fn before_preparing_tissue_moves_rigidly_with_its_bone() {
     let mut s = Session::load("glb", files(), "coarse.glb", None).expect("loads");

@@ -2,6 +2,8 @@
 //! `T_s` (3x4, `world_from_segment` applied to reference positions) places node `x` at
 //! `Σ_s T_s h_s(x)`. Prepared once; every posture is a pass of small matrix-vector products.
 
+use std::ops::Range;
+
 use serde::{Deserialize, Serialize};
 
 /// A rigid (or any affine) transform as the top three rows of a 4x4 matrix, row-major.
@@ -63,6 +65,60 @@ impl BlendTable {
         transforms: &[Affine],
         out: &mut Vec<[f64; 3]>,
     ) -> Result<(), PoseError> {
+        self.pose_checks(transforms)?;
+        out.resize(self.node_count(), [0.0; 3]);
+        for (o, w) in out.iter_mut().zip(self.offsets.windows(2)) {
+            *o = self.row(w, transforms);
+        }
+        Ok(())
+    }
+
+    /// As [`BlendTable::pose_into`], where `out` already holds the pose for `previous` (the same
+    /// count of transforms): only the nodes with a term on a segment whose transform changed are
+    /// computed again (a slider move turns one joint, and the segments above it keep their
+    /// transforms bit for bit). The same positions, bit for bit, as a full pose. Returns the node
+    /// indices written, as ascending runs (runs less than `gap` nodes apart joined, the nodes
+    /// between unchanged; empty: nothing changed); with an `out` of another length it poses in
+    /// full and returns every node.
+    pub fn pose_changed_into(
+        &self,
+        transforms: &[Affine],
+        previous: &[Affine],
+        out: &mut Vec<[f64; 3]>,
+        gap: usize,
+    ) -> Result<Vec<Range<usize>>, PoseError> {
+        let n = self.node_count();
+        if out.len() != n || previous.len() != transforms.len() {
+            self.pose_into(transforms, out)?;
+            return Ok(all_runs(n));
+        }
+        self.pose_checks(transforms)?;
+        let changed: Vec<bool> = transforms
+            .iter()
+            .zip(previous)
+            .map(|(t, p)| {
+                t.iter()
+                    .flatten()
+                    .zip(p.iter().flatten())
+                    .any(|(a, b)| a.to_bits() != b.to_bits())
+            })
+            .collect();
+        let mut runs: Vec<Range<usize>> = Vec::new();
+        for (i, (o, w)) in out.iter_mut().zip(self.offsets.windows(2)).enumerate() {
+            let terms = self.terms.get(w[0] as usize..w[1] as usize).unwrap_or(&[]);
+            if terms
+                .iter()
+                .any(|t| changed.get(t.segment as usize).copied().unwrap_or(false))
+            {
+                *o = self.row(w, transforms);
+                join_run(&mut runs, i..i + 1, gap);
+            }
+        }
+        Ok(runs)
+    }
+
+    /// The transform count and finiteness checks of a pose.
+    fn pose_checks(&self, transforms: &[Affine]) -> Result<(), PoseError> {
         if transforms.len() != self.segments {
             return Err(PoseError::TransformCount {
                 expected: self.segments,
@@ -75,22 +131,52 @@ impl BlendTable {
         {
             return Err(PoseError::NonFinite { segment });
         }
-        out.resize(self.node_count(), [0.0; 3]);
-        for (o, w) in out.iter_mut().zip(self.offsets.windows(2)) {
-            let mut p = [0.0; 3];
-            for t in self.terms.get(w[0] as usize..w[1] as usize).unwrap_or(&[]) {
-                // A term naming no segment (a corrupt cached table) contributes nothing.
-                let Some(m) = transforms.get(t.segment as usize) else {
-                    continue;
-                };
-                for (r, row) in m.iter().enumerate() {
-                    p[r] += row[0] * t.h[0] + row[1] * t.h[1] + row[2] * t.h[2] + row[3] * t.h[3];
-                }
-            }
-            *o = p;
-        }
         Ok(())
     }
+
+    /// One node's position: the sum of its terms (`w`: its two offsets).
+    fn row(&self, w: &[u32], transforms: &[Affine]) -> [f64; 3] {
+        let mut p = [0.0; 3];
+        for t in self.terms.get(w[0] as usize..w[1] as usize).unwrap_or(&[]) {
+            // A term naming no segment (a corrupt cached table) contributes nothing.
+            let Some(m) = transforms.get(t.segment as usize) else {
+                continue;
+            };
+            for (r, row) in m.iter().enumerate() {
+                p[r] += row[0] * t.h[0] + row[1] * t.h[1] + row[2] * t.h[2] + row[3] * t.h[3];
+            }
+        }
+        p
+    }
+}
+
+/// All of `n` nodes as runs: one, or none for no node.
+pub fn all_runs(n: usize) -> Vec<Range<usize>> {
+    let mut runs = Vec::new();
+    if n > 0 {
+        runs.push(0..n);
+    }
+    runs
+}
+
+/// Adds `r` to ascending, disjoint runs whose last ends at or before `r.start`, joining it to the
+/// last where they are less than `gap` apart.
+pub fn join_run(runs: &mut Vec<Range<usize>>, r: Range<usize>, gap: usize) {
+    match runs.last_mut() {
+        Some(last) if r.start <= last.end + gap => last.end = last.end.max(r.end),
+        _ => runs.push(r),
+    }
+}
+
+/// The union of two lists of ascending, disjoint runs, joined where less than `gap` apart.
+pub fn union_runs(a: &[Range<usize>], b: &[Range<usize>], gap: usize) -> Vec<Range<usize>> {
+    let mut all: Vec<Range<usize>> = a.iter().chain(b).cloned().collect();
+    all.sort_by_key(|r| r.start);
+    let mut out = Vec::with_capacity(all.len());
+    for r in all {
+        join_run(&mut out, r, gap);
+    }
+    out
 }
 
 /// Builds a table row by row.
@@ -118,5 +204,121 @@ impl TableBuilder {
 
     pub fn finish(self) -> BlendTable {
         self.table
+    }
+}
+
+// Lists of runs of node indices, one run long: not ranges meant as their elements.
+#[allow(clippy::single_range_in_vec_init)]
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A turn of `deg` about z through `c`, as an affine.
+    fn turn(deg: f64, c: [f64; 2]) -> Affine {
+        let (s, k) = deg.to_radians().sin_cos();
+        [
+            [k, -s, 0.0, c[0] - k * c[0] + s * c[1]],
+            [s, k, 0.0, c[1] - s * c[0] - k * c[1]],
+            [0.0, 0.0, 1.0, 0.0],
+        ]
+    }
+
+    /// Nodes 0-1 on segment 0, 2 blending 0 and 1, 3 on segment 1, 4 on segment 2.
+    fn table() -> BlendTable {
+        let h = |x: f64, w: f64| [w * x, w * 2.0, w * 3.0, w];
+        let mut b = TableBuilder::new(3, 5);
+        b.push([Term {
+            segment: 0,
+            h: h(1.0, 1.0),
+        }]);
+        b.push([Term {
+            segment: 0,
+            h: h(2.0, 1.0),
+        }]);
+        b.push([
+            Term {
+                segment: 0,
+                h: h(3.0, 0.25),
+            },
+            Term {
+                segment: 1,
+                h: h(3.0, 0.75),
+            },
+        ]);
+        b.push([Term {
+            segment: 1,
+            h: h(4.0, 1.0),
+        }]);
+        b.push([Term {
+            segment: 2,
+            h: h(5.0, 1.0),
+        }]);
+        b.finish()
+    }
+
+    #[test]
+    fn runs_join_within_their_gap() {
+        let mut runs = Vec::new();
+        for r in [0..2, 3..4, 10..12] {
+            join_run(&mut runs, r, 1);
+        }
+        assert_eq!(runs, vec![0..4, 10..12]);
+        assert_eq!(
+            union_runs(&runs, &[5..6, 20..21], 1),
+            vec![0..6, 10..12, 20..21]
+        );
+        assert_eq!(union_runs(&runs, &[4..9], 1), vec![0..12]);
+        assert_eq!(union_runs(&[], &[], 3), vec![]);
+    }
+
+    #[test]
+    fn a_pose_of_what_changed_equals_a_full_pose_bit_for_bit() {
+        let t = table();
+        let before = [IDENTITY, turn(10.0, [1.0, 0.0]), turn(-5.0, [0.0, 2.0])];
+        let mut out = t.pose(&before).expect("poses");
+        // Segment 1 turns further: nodes 2 and 3 are computed again, the others keep theirs.
+        let after = [before[0], turn(35.0, [1.0, 0.0]), before[2]];
+        out[0] = [f64::NAN; 3]; // a node that must not be written
+        let written = t
+            .pose_changed_into(&after, &before, &mut out, 0)
+            .expect("poses");
+        assert_eq!(written, [2..4]);
+        assert!(out[0][0].is_nan());
+        let full = t.pose(&after).expect("poses");
+        for i in 1..5 {
+            assert_eq!(
+                out[i].map(f64::to_bits),
+                full[i].map(f64::to_bits),
+                "node {i}"
+            );
+        }
+        // Nothing changed: nothing written.
+        assert!(t
+            .pose_changed_into(&after, &after, &mut out, 0)
+            .expect("poses")
+            .is_empty());
+        // Segments 0 and 2 change: two runs, or one where a gap of one node may be joined.
+        let other = [turn(1.0, [0.0, 0.0]), after[1], turn(2.0, [0.0, 0.0])];
+        let mut o2 = out.clone();
+        let runs = t
+            .pose_changed_into(&other, &after, &mut o2, 0)
+            .expect("poses");
+        assert_eq!(runs, [0..3, 4..5]);
+        let joined = t
+            .pose_changed_into(&other, &after, &mut out, 1)
+            .expect("poses");
+        assert_eq!((joined.as_slice(), &out), (&[0..5][..], &o2));
+        // An output of another length is posed in full.
+        let mut short = vec![[0.0; 3]; 2];
+        let all = t
+            .pose_changed_into(&after, &before, &mut short, 0)
+            .expect("poses");
+        assert_eq!((all, short), (all_runs(5), full));
+        // A bad transform is refused as by a full pose.
+        let bad = [before[0], [[f64::NAN; 4]; 3], before[2]];
+        assert_eq!(
+            t.pose_changed_into(&bad, &before, &mut out, 0),
+            Err(PoseError::NonFinite { segment: 1 })
+        );
     }
 }

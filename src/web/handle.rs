@@ -13,6 +13,7 @@ use super::camera::{Camera, StandardView};
 use super::now_ms;
 use super::render::{FrameCamera, Mode, PartMesh, Renderer};
 use super::session::{self, Session};
+use crate::smoothing::all_runs;
 
 /// Colour of the worst-element marker (sRGB, opaque magenta).
 const MARKER_RGBA: [f32; 4] = [1.0, 0.2, 0.9, 1.0];
@@ -170,10 +171,22 @@ impl WebHandle {
             .ok_or_else(|| js_err("no model is loaded"))
     }
 
+    /// Uploads the positions of the nodes that changed since the last upload.
     fn upload_positions(&mut self) {
-        if let Some(s) = &self.session {
-            s.positions_f32(&mut self.positions);
-            self.renderer.set_positions(&self.positions);
+        if let Some(s) = &mut self.session {
+            let n = s.positions().len();
+            let mut runs = s.take_changed();
+            if self.positions.len() != 3 * n {
+                self.positions.resize(3 * n, 0.0);
+                runs = all_runs(n);
+            }
+            for nodes in runs {
+                let Some(xyz) = self.positions.get_mut(3 * nodes.start..3 * nodes.end) else {
+                    continue;
+                };
+                s.positions_f32(nodes.clone(), xyz);
+                self.renderer.set_positions(nodes.start, xyz);
+            }
         }
     }
 

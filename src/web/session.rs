@@ -4,6 +4,7 @@
 //! file, line and field, or the motion.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::ops::Range;
 
 use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
 use serde_json::{json, Value};
@@ -17,8 +18,8 @@ use crate::kinematics::{
 use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
 use crate::smoothing::{
-    affines, bone_segments, home_segments, refine_positions, rigid_table, steps_for, Blend,
-    BlendTable, Positioner, PrepareOptions,
+    affines, all_runs, bone_segments, home_segments, refine_positions, rigid_table, steps_for,
+    union_runs, Affine, Blend, BlendTable, Positioner, PrepareOptions,
 };
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
@@ -65,6 +66,13 @@ pub struct Session {
     posture: Posture,
     blend: Blend,
     positions: Vec<[f64; 3]>,
+    /// The segment transforms `positions` are the blend table's pose for (the prepared table's
+    /// kriging, or the rigid table before), so that the next pose computes again only the nodes
+    /// on segments that moved; `None` when the positions are anything else.
+    posed_with: Option<Vec<Affine>>,
+    /// The nodes whose positions changed since [`Session::take_changed`] last gave them:
+    /// ascending runs of node indices.
+    changed: Vec<Range<usize>>,
     pose: Pose,
     parts: Vec<SurfacePart>,
     topology: Topology,
@@ -72,6 +80,11 @@ pub struct Session {
     report: Option<QualityReport>,
     warnings: Vec<String>,
 }
+
+/// Runs of changed nodes closer than this are uploaded as one, with the nodes between: fewer,
+/// larger writes (a slider move at the knee changes about a tenth of the body in some 150 runs,
+/// joined into a few).
+const UPLOAD_GAP: usize = 256;
 
 fn posture_error(e: PostureError) -> String {
     e.to_string()
@@ -332,7 +345,9 @@ impl Session {
             rigid,
             posture: Posture::new(),
             blend: Blend::Kriging,
+            changed: all_runs(reference.len()),
             positions: reference,
+            posed_with: None,
             pose,
             parts,
             topology,
@@ -454,6 +469,7 @@ impl Session {
         )
         .map_err(|e| e.to_string())?;
         self.positioner = Some(p);
+        self.posed_with = None;
         self.pose()
     }
 
@@ -468,6 +484,7 @@ impl Session {
         )
         .map_err(|e| format!("{}: preparing the soft-tissue smoothing: {e}", self.name))?;
         self.positioner = Some(p);
+        self.posed_with = None;
         self.pose()
     }
 
@@ -667,12 +684,30 @@ impl Session {
         // The positioner's skeleton is this one (same model, binding and joints), so the
         // transforms of the pose just computed are the table's; positions are written in place.
         let t = affines(&self.pose);
-        match &self.positioner {
-            Some(p) => p.pose_transforms_into(&t, self.blend, &mut self.positions),
-            None => self.rigid.pose_into(&t, &mut self.positions),
+        let table = match (&self.positioner, self.blend) {
+            (Some(p), Blend::Kriging) => Some(&p.prepared.table),
+            (Some(_), Blend::RotationAware) => None,
+            (None, _) => Some(&self.rigid),
+        };
+        let written = match (table, &self.posed_with, &self.positioner) {
+            (Some(table), Some(previous), _) => {
+                table.pose_changed_into(&t, previous, &mut self.positions, UPLOAD_GAP)
+            }
+            (Some(table), None, _) => table
+                .pose_into(&t, &mut self.positions)
+                .map(|()| all_runs(self.positions.len())),
+            (None, _, Some(p)) => p
+                .pose_transforms_into(&t, self.blend, &mut self.positions)
+                .map(|()| all_runs(self.positions.len())),
+            // Without a positioner the rigid table poses.
+            (None, _, None) => Ok(Vec::new()),
         }
         .map_err(|e| e.to_string())?;
-        self.report = None;
+        self.posed_with = table.is_some().then_some(t);
+        if !written.is_empty() {
+            self.changed = union_runs(&self.changed, &written, UPLOAD_GAP);
+            self.report = None;
+        }
         Ok(())
     }
 
@@ -697,16 +732,25 @@ impl Session {
         for (p, c) in self.positions.iter_mut().zip(flat.chunks_exact(3)) {
             *p = [c[0], c[1], c[2]];
         }
+        self.posed_with = None;
+        self.changed = all_runs(n);
         self.report = None;
         Ok(())
     }
 
-    /// The positions as f32 triples (what the GPU takes).
-    pub fn positions_f32(&self, out: &mut Vec<f32>) {
-        out.clear();
-        out.reserve(self.positions.len() * 3);
-        for p in &self.positions {
-            out.extend(p.iter().map(|&c| c as f32));
+    /// The nodes whose positions changed since the last call, as ascending runs of indices (all
+    /// of them at first; empty: none), for the view to upload only those.
+    pub fn take_changed(&mut self) -> Vec<Range<usize>> {
+        std::mem::take(&mut self.changed)
+    }
+
+    /// The positions of `nodes` as f32 triples (what the GPU takes) into `out` (3 per node).
+    pub fn positions_f32(&self, nodes: Range<usize>, out: &mut [f32]) {
+        let from = self.positions.get(nodes).unwrap_or(&[]);
+        for (o, p) in out.chunks_exact_mut(3).zip(from) {
+            for (o, &c) in o.iter_mut().zip(p) {
+                *o = c as f32;
+            }
         }
     }
 

@@ -109,6 +109,33 @@ test('a slider change moves the mesh and the picture', async () => {
   await context.close();
 });
 
+test('slider moves upload only the nodes that moved, and the picture is what a full upload draws', async () => {
+  const { page, context, problems } = await openPage(gpu, url());
+  await waitReady(page);
+  // Each move poses again and uploads only the nodes on segments that moved.
+  for (const angles of [{ 'knee_r.flexion': 20 }, { 'knee_r.flexion': 45 }, { 'knee_r.flexion': 45, 'elbow_l.flexion': 60 }]) {
+    await page.evaluate((a) => window.repose.setPosture(a), angles);
+  }
+  const moved = await page.evaluate(() => Array.from(window.repose.nodePositions()));
+  const partial = await canvasShot(page, 'upload-partial.png');
+  // Rotation-aware on and off poses every node and uploads them all: the same positions, drawn.
+  const toggle = (on) =>
+    page.evaluate((v) => {
+      const c = document.getElementById('rotation-aware');
+      c.checked = v;
+      c.dispatchEvent(new Event('change', { bubbles: true }));
+    }, on);
+  await toggle(true);
+  const aware = await canvasShot(page, 'upload-rotation-aware.png');
+  await toggle(false);
+  const full = await canvasShot(page, 'upload-full.png');
+  assert.deepEqual(await page.evaluate(() => Array.from(window.repose.nodePositions())), moved);
+  assert.ok((await pixelDiff(page, partial, aware)) > 0, 'rotation-aware draws another pose (the test sees a change)');
+  assert.equal(await pixelDiff(page, partial, full), 0, 'partial uploads draw what a full upload draws');
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
 test('a link with a posture fragment reproduces `repose pose` (positions 1e-4 mm, .k text, .glb bytes)', async () => {
   const k = join(tmpdir(), `repose-browser-${process.pid}.k`);
   const glb = join(tmpdir(), `repose-browser-${process.pid}.glb`);

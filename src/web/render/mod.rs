@@ -543,14 +543,18 @@ impl Renderer {
         Ok(())
     }
 
-    /// Uploads node positions, x, y, z per node (mm); ignored unless it has `3 * node_count` values.
-    pub fn set_positions(&mut self, xyz: &[f32]) -> bool {
-        if xyz.len() != self.node_count * 3 || xyz.is_empty() {
+    /// Uploads the positions of the nodes from `first` on, x, y, z per node (mm); refused (false)
+    /// unless they are whole nodes within `node_count`, at least one.
+    pub fn set_positions(&mut self, first: usize, xyz: &[f32]) -> bool {
+        if xyz.is_empty() || !xyz.len().is_multiple_of(3) || first + xyz.len() / 3 > self.node_count
+        {
             return false;
         }
         self.scratch.clear();
         push_f32s(&mut self.scratch, xyz);
-        self.queue.write_buffer(&self.positions, 0, &self.scratch);
+        // 12 bytes a node: offsets and sizes stay multiples of wgpu's copy alignment (4).
+        self.queue
+            .write_buffer(&self.positions, (first * 12) as u64, &self.scratch);
         true
     }
 
