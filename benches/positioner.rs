@@ -1,4 +1,5 @@
-//! Blend-table prepare and pose update on generated limbs (run: `cargo bench --bench positioner`).
+//! Blend-table prepare and pose update on generated limbs (run: `cargo bench --bench positioner`),
+//! the whole model and one limb moved (what a slider move poses again).
 //! Each limb is a column of soft tissue around two bones with a knee region; the model holds
 //! `limbs` of them side by side, so node counts scale while each region stays knee-sized.
 
@@ -62,14 +63,33 @@ fn main() {
             p.table.pose_into(&transforms, &mut out).expect("poses");
             best = best.min(t.elapsed().as_secs_f64());
         }
+        // A slider move: one limb's lower segment turns by a degree more or less each time, and
+        // only its nodes are posed again.
+        let flex_by = |deg: f64| -> Affine {
+            let (s, c) = deg.to_radians().sin_cos();
+            [[c, 0.0, s, 0.0], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, 0.0]]
+        };
+        let mut previous = transforms.clone();
+        let mut best_move = f64::INFINITY;
+        for k in 0..50 {
+            let mut next = previous.clone();
+            next[1] = flex_by(if k % 2 == 0 { 41.0 } else { 40.0 });
+            let t = Instant::now();
+            p.table
+                .pose_changed_into(&next, &previous, &mut out, 256)
+                .expect("poses");
+            best_move = best_move.min(t.elapsed().as_secs_f64());
+            previous = next;
+        }
         println!(
-            "{} nodes ({} smoothed in {} regions, {} table terms): prepare {:.2} s, pose {:.2} ms (best of 50)",
+            "{} nodes ({} smoothed in {} regions, {} table terms): prepare {:.2} s, pose {:.2} ms, one limb moved {:.2} ms (best of 50)",
             positions.len(),
             smoothed,
             regions.len(),
             p.table.terms.len(),
             t_prep,
-            best * 1e3
+            best * 1e3,
+            best_move * 1e3
         );
     }
 }
