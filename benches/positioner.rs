@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use repose::smoothing::{prepare, Affine, PrepareOptions, Region, IDENTITY};
+use repose::smoothing::{prepare, Affine, PrepareOptions, Region, SegmentRows, IDENTITY};
 
 fn limbs(count: usize) -> (Vec<[f64; 3]>, Vec<Option<u32>>, Vec<Region>) {
     let mut positions = Vec::new();
@@ -69,6 +69,7 @@ fn main() {
             let (s, c) = deg.to_radians().sin_cos();
             [[c, 0.0, s, 0.0], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, 0.0]]
         };
+        let rows = SegmentRows::new(&p.table);
         let mut previous = transforms.clone();
         let mut best_move = f64::INFINITY;
         for k in 0..50 {
@@ -76,7 +77,7 @@ fn main() {
             next[1] = flex_by(if k % 2 == 0 { 41.0 } else { 40.0 });
             let t = Instant::now();
             p.table
-                .pose_changed_into(&next, &previous, &mut out, 256)
+                .pose_changed_into(&next, &previous, &rows, &mut out, 256)
                 .expect("poses");
             best_move = best_move.min(t.elapsed().as_secs_f64());
             previous = next;

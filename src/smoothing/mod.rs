@@ -22,7 +22,9 @@ pub use prepare::{
 };
 pub use relax::{relax, RelaxReport};
 pub use rotational::{pose_rotation_aware, RegionFrame};
-pub use table::{all_runs, join_run, union_runs, Affine, BlendTable, PoseError, Term, IDENTITY};
+pub use table::{
+    all_runs, join_run, union_runs, Affine, BlendTable, PoseError, SegmentRows, Term, IDENTITY,
+};
 pub use untangle::{
     refine_positions, untangle, untangle_model, untangle_model_sliding, untangle_sliding,
     RefineReport, UntangleReport, PUSH_OUT_TOL,

@@ -76,45 +76,47 @@ impl BlendTable {
     /// As [`BlendTable::pose_into`], where `out` already holds the pose for `previous` (the same
     /// count of transforms): only the nodes with a term on a segment whose transform changed are
     /// computed again (a slider move turns one joint, and the segments above it keep their
-    /// transforms bit for bit). The same positions, bit for bit, as a full pose. Returns the node
-    /// indices written, as ascending runs (runs less than `gap` nodes apart joined, the nodes
-    /// between unchanged; empty: nothing changed); with an `out` of another length it poses in
-    /// full and returns every node.
+    /// transforms bit for bit), found through `rows` (made from this table). The same positions,
+    /// bit for bit, as a full pose. Returns the node indices written, as ascending runs (runs less
+    /// than `gap` nodes apart joined, the nodes between unchanged; empty: nothing changed); with an
+    /// `out` of another length, or `rows` made from another table, it poses in full and returns
+    /// every node.
     pub fn pose_changed_into(
         &self,
         transforms: &[Affine],
         previous: &[Affine],
+        rows: &SegmentRows,
         out: &mut Vec<[f64; 3]>,
         gap: usize,
     ) -> Result<Vec<Range<usize>>, PoseError> {
         let n = self.node_count();
-        if out.len() != n || previous.len() != transforms.len() {
+        if out.len() != n || previous.len() != transforms.len() || !rows.fits(self) {
             self.pose_into(transforms, out)?;
             return Ok(all_runs(n));
         }
         self.pose_checks(transforms)?;
-        let changed: Vec<bool> = transforms
-            .iter()
-            .zip(previous)
-            .map(|(t, p)| {
-                t.iter()
-                    .flatten()
-                    .zip(p.iter().flatten())
-                    .any(|(a, b)| a.to_bits() != b.to_bits())
-            })
-            .collect();
-        let mut runs: Vec<Range<usize>> = Vec::new();
-        for (i, (o, w)) in out.iter_mut().zip(self.offsets.windows(2)).enumerate() {
-            let terms = self.terms.get(w[0] as usize..w[1] as usize).unwrap_or(&[]);
-            if terms
+        let mut written: Vec<Range<usize>> = Vec::new();
+        for ((t, p), runs) in transforms.iter().zip(previous).zip(&rows.runs) {
+            let moved = t
                 .iter()
-                .any(|t| changed.get(t.segment as usize).copied().unwrap_or(false))
-            {
-                *o = self.row(w, transforms);
-                join_run(&mut runs, i..i + 1, gap);
+                .flatten()
+                .zip(p.iter().flatten())
+                .any(|(a, b)| a.to_bits() != b.to_bits());
+            if moved {
+                written = union_runs(&written, runs, 0);
             }
         }
-        Ok(runs)
+        for r in &written {
+            let Some(nodes) = out.get_mut(r.clone()) else {
+                continue;
+            };
+            for (o, i) in nodes.iter_mut().zip(r.clone()) {
+                if let Some(w) = self.offsets.get(i..i + 2) {
+                    *o = self.row(w, transforms);
+                }
+            }
+        }
+        Ok(union_runs(&written, &[], gap))
     }
 
     /// The transform count and finiteness checks of a pose.
@@ -147,6 +149,41 @@ impl BlendTable {
             }
         }
         p
+    }
+}
+
+/// For each segment of a table, the ascending runs of nodes with a term on it: what a pose must
+/// compute again when that segment's transform changes. Made once per table.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SegmentRows {
+    runs: Vec<Vec<Range<usize>>>,
+    /// The table's node and term counts, so that rows of another table are not used.
+    nodes: usize,
+    terms: usize,
+}
+
+impl SegmentRows {
+    pub fn new(table: &BlendTable) -> Self {
+        let mut runs: Vec<Vec<Range<usize>>> = vec![Vec::new(); table.segments];
+        for i in 0..table.node_count() {
+            for t in table.terms_of(i) {
+                if let Some(r) = runs.get_mut(t.segment as usize) {
+                    join_run(r, i..i + 1, 0);
+                }
+            }
+        }
+        SegmentRows {
+            runs,
+            nodes: table.node_count(),
+            terms: table.terms.len(),
+        }
+    }
+
+    /// Whether these are (as far as counts tell) the rows of `table`.
+    pub fn fits(&self, table: &BlendTable) -> bool {
+        self.runs.len() == table.segments
+            && self.nodes == table.node_count()
+            && self.terms == table.terms.len()
     }
 }
 
@@ -279,8 +316,9 @@ mod tests {
         // Segment 1 turns further: nodes 2 and 3 are computed again, the others keep theirs.
         let after = [before[0], turn(35.0, [1.0, 0.0]), before[2]];
         out[0] = [f64::NAN; 3]; // a node that must not be written
+        let rows = SegmentRows::new(&t);
         let written = t
-            .pose_changed_into(&after, &before, &mut out, 0)
+            .pose_changed_into(&after, &before, &rows, &mut out, 0)
             .expect("poses");
         assert_eq!(written, [2..4]);
         assert!(out[0][0].is_nan());
@@ -294,31 +332,44 @@ mod tests {
         }
         // Nothing changed: nothing written.
         assert!(t
-            .pose_changed_into(&after, &after, &mut out, 0)
+            .pose_changed_into(&after, &after, &rows, &mut out, 0)
             .expect("poses")
             .is_empty());
         // Segments 0 and 2 change: two runs, or one where a gap of one node may be joined.
         let other = [turn(1.0, [0.0, 0.0]), after[1], turn(2.0, [0.0, 0.0])];
         let mut o2 = out.clone();
         let runs = t
-            .pose_changed_into(&other, &after, &mut o2, 0)
+            .pose_changed_into(&other, &after, &rows, &mut o2, 0)
             .expect("poses");
         assert_eq!(runs, [0..3, 4..5]);
         let joined = t
-            .pose_changed_into(&other, &after, &mut out, 1)
+            .pose_changed_into(&other, &after, &rows, &mut out, 1)
             .expect("poses");
         assert_eq!((joined.as_slice(), &out), (&[0..5][..], &o2));
         // An output of another length is posed in full.
         let mut short = vec![[0.0; 3]; 2];
         let all = t
-            .pose_changed_into(&after, &before, &mut short, 0)
+            .pose_changed_into(&after, &before, &rows, &mut short, 0)
             .expect("poses");
         assert_eq!((all, short), (all_runs(5), full));
         // A bad transform is refused as by a full pose.
         let bad = [before[0], [[f64::NAN; 4]; 3], before[2]];
         assert_eq!(
-            t.pose_changed_into(&bad, &before, &mut out, 0),
+            t.pose_changed_into(&bad, &before, &rows, &mut out, 0),
             Err(PoseError::NonFinite { segment: 1 })
         );
+        // The rows of each segment; rows of another table pose in full.
+        assert_eq!(rows.runs, [vec![0..3], vec![2..4], vec![4..5]]);
+        let mut b = TableBuilder::new(3, 1);
+        b.push([Term {
+            segment: 0,
+            h: [0.0, 0.0, 0.0, 1.0],
+        }]);
+        let foreign = SegmentRows::new(&b.finish());
+        assert!(!foreign.fits(&t));
+        let all = t
+            .pose_changed_into(&other, &after, &foreign, &mut out, 0)
+            .expect("poses");
+        assert_eq!(all, all_runs(5));
     }
 }

@@ -19,7 +19,7 @@ use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
 use crate::smoothing::{
     affines, all_runs, bone_segments, home_segments, refine_positions, rigid_table, steps_for,
-    union_runs, Affine, Blend, BlendTable, Positioner, PrepareOptions,
+    union_runs, Affine, Blend, BlendTable, Positioner, PrepareOptions, SegmentRows,
 };
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
@@ -70,6 +70,8 @@ pub struct Session {
     /// kriging, or the rigid table before), so that the next pose computes again only the nodes
     /// on segments that moved; `None` when the positions are anything else.
     posed_with: Option<Vec<Affine>>,
+    /// The nodes on each segment of the table that poses (made on its first pose after a change).
+    rows: Option<SegmentRows>,
     /// The nodes whose positions changed since [`Session::take_changed`] last gave them:
     /// ascending runs of node indices.
     changed: Vec<Range<usize>>,
@@ -348,6 +350,7 @@ impl Session {
             changed: all_runs(reference.len()),
             positions: reference,
             posed_with: None,
+            rows: None,
             pose,
             parts,
             topology,
@@ -469,7 +472,7 @@ impl Session {
         )
         .map_err(|e| e.to_string())?;
         self.positioner = Some(p);
-        self.posed_with = None;
+        (self.posed_with, self.rows) = (None, None);
         self.pose()
     }
 
@@ -484,7 +487,7 @@ impl Session {
         )
         .map_err(|e| format!("{}: preparing the soft-tissue smoothing: {e}", self.name))?;
         self.positioner = Some(p);
-        self.posed_with = None;
+        (self.posed_with, self.rows) = (None, None);
         self.pose()
     }
 
@@ -691,7 +694,8 @@ impl Session {
         };
         let written = match (table, &self.posed_with, &self.positioner) {
             (Some(table), Some(previous), _) => {
-                table.pose_changed_into(&t, previous, &mut self.positions, UPLOAD_GAP)
+                let rows = self.rows.get_or_insert_with(|| SegmentRows::new(table));
+                table.pose_changed_into(&t, previous, rows, &mut self.positions, UPLOAD_GAP)
             }
             (Some(table), None, _) => table
                 .pose_into(&t, &mut self.positions)
