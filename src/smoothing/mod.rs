@@ -22,9 +22,8 @@ pub use prepare::{
 };
 pub use relax::{relax, RelaxReport};
 pub use rotational::{pose_rotation_aware, RegionFrame};
-pub use table::{
-    all_runs, join_run, union_runs, Affine, BlendTable, PoseError, SegmentRows, Term, IDENTITY,
-};
+pub(crate) use table::{all_runs, union_runs};
+pub use table::{Affine, BlendTable, PoseError, SegmentRows, Term, IDENTITY};
 pub use untangle::{
     refine_positions, untangle, untangle_model, untangle_model_sliding, untangle_sliding,
     RefineReport, UntangleReport, PUSH_OUT_TOL,

@@ -77,8 +77,8 @@ impl BlendTable {
     /// count of transforms): only the nodes with a term on a segment whose transform changed are
     /// computed again (a slider move turns one joint, and the segments above it keep their
     /// transforms bit for bit), found through `rows` (made from this table). The same positions,
-    /// bit for bit, as a full pose. Returns the node indices written, as ascending runs (runs less
-    /// than `gap` nodes apart joined, the nodes between unchanged; empty: nothing changed); with an
+    /// bit for bit, as a full pose. Returns the node indices written, as ascending runs (runs at
+    /// most `gap` nodes apart joined, the nodes between unchanged; empty: nothing changed); with an
     /// `out` of another length, or `rows` made from another table, it poses in full and returns
     /// every node.
     pub fn pose_changed_into(
@@ -188,7 +188,7 @@ impl SegmentRows {
 }
 
 /// All of `n` nodes as runs: one, or none for no node.
-pub fn all_runs(n: usize) -> Vec<Range<usize>> {
+pub(crate) fn all_runs(n: usize) -> Vec<Range<usize>> {
     let mut runs = Vec::new();
     if n > 0 {
         runs.push(0..n);
@@ -197,16 +197,16 @@ pub fn all_runs(n: usize) -> Vec<Range<usize>> {
 }
 
 /// Adds `r` to ascending, disjoint runs whose last ends at or before `r.start`, joining it to the
-/// last where they are less than `gap` apart.
-pub fn join_run(runs: &mut Vec<Range<usize>>, r: Range<usize>, gap: usize) {
+/// last where they are at most `gap` apart.
+pub(crate) fn join_run(runs: &mut Vec<Range<usize>>, r: Range<usize>, gap: usize) {
     match runs.last_mut() {
         Some(last) if r.start <= last.end + gap => last.end = last.end.max(r.end),
         _ => runs.push(r),
     }
 }
 
-/// The union of two lists of ascending, disjoint runs, joined where less than `gap` apart.
-pub fn union_runs(a: &[Range<usize>], b: &[Range<usize>], gap: usize) -> Vec<Range<usize>> {
+/// The union of two lists of ascending, disjoint runs, joined where at most `gap` apart.
+pub(crate) fn union_runs(a: &[Range<usize>], b: &[Range<usize>], gap: usize) -> Vec<Range<usize>> {
     let mut all: Vec<Range<usize>> = a.iter().chain(b).cloned().collect();
     all.sort_by_key(|r| r.start);
     let mut out = Vec::with_capacity(all.len());

@@ -83,7 +83,7 @@ pub struct Session {
     warnings: Vec<String>,
 }
 
-/// Runs of changed nodes closer than this are uploaded as one, with the nodes between: fewer,
+/// Runs of changed nodes at most this far apart are uploaded as one, with the nodes between: fewer,
 /// larger writes (a slider move at the knee changes about a tenth of the body in some 150 runs,
 /// joined into a few).
 const UPLOAD_GAP: usize = 256;
