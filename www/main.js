@@ -1186,9 +1186,16 @@ if ('serviceWorker' in navigator && window.isSecureContext && params.get('offlin
 
 // ---------- start ----------
 
+// The smallest module with WebAssembly SIMD instructions (i8x16.splat, i8x16.popcnt): the library
+// is built with SIMD (.cargo/config.toml), and a browser that cannot validate this cannot compile it.
+const SIMD_PROBE = new Uint8Array([0, 97, 115, 109, 1, 0, 0, 0, 1, 5, 1, 96, 0, 1, 123, 3, 2, 1, 0, 10, 10, 1, 8, 0, 65, 0, 253, 15, 253, 98, 11]);
+
 async function start() {
   const backend = params.get('backend') === 'webgl' ? 'webgl' : 'auto';
   setStatus('Starting WebAssembly…');
+  if (!WebAssembly.validate(SIMD_PROBE)) {
+    throw new Error('This browser has no WebAssembly SIMD, which the page needs (Chrome or Edge 91, Firefox 89, Safari 16.4 or later).');
+  }
   try {
     await init();
   } catch (err) {
