@@ -70,8 +70,9 @@ pub struct Session {
     /// kriging, or the rigid table before), so that the next pose computes again only the nodes
     /// on segments that moved; `None` when the positions are anything else.
     posed_with: Option<Vec<Affine>>,
-    /// The nodes on each segment of the table that poses (made on its first pose after a change).
-    rows: Option<SegmentRows>,
+    /// The nodes on each segment of the table that poses (the prepared table once there is one,
+    /// the rigid table before), made when the table is.
+    rows: SegmentRows,
     /// The nodes whose positions changed since [`Session::take_changed`] last gave them:
     /// ascending runs of node indices.
     changed: Vec<Range<usize>>,
@@ -331,6 +332,7 @@ impl Session {
             &home_segments(&reference, &bone),
             skeleton.segments.len(),
         );
+        let rows = SegmentRows::new(&rigid);
         let mut s = Session {
             catalog,
             name: main.rsplit(['/', '\\']).next().unwrap_or(main).to_string(),
@@ -350,7 +352,7 @@ impl Session {
             changed: all_runs(reference.len()),
             positions: reference,
             posed_with: None,
-            rows: None,
+            rows,
             pose,
             parts,
             topology,
@@ -471,9 +473,7 @@ impl Session {
             bytes,
         )
         .map_err(|e| e.to_string())?;
-        self.positioner = Some(p);
-        (self.posed_with, self.rows) = (None, None);
-        self.pose()
+        self.adopt_positioner(p)
     }
 
     /// Prepare here (natively, or where no worker is at hand).
@@ -486,8 +486,14 @@ impl Session {
             progress,
         )
         .map_err(|e| format!("{}: preparing the soft-tissue smoothing: {e}", self.name))?;
+        self.adopt_positioner(p)
+    }
+
+    /// Pose through `p`'s table from now on (its nodes by segment listed here, once).
+    fn adopt_positioner(&mut self, p: Positioner) -> Result<(), String> {
+        self.rows = SegmentRows::new(&p.prepared.table);
+        self.posed_with = None;
         self.positioner = Some(p);
-        (self.posed_with, self.rows) = (None, None);
         self.pose()
     }
 
@@ -687,27 +693,21 @@ impl Session {
         // The positioner's skeleton is this one (same model, binding and joints), so the
         // transforms of the pose just computed are the table's; positions are written in place.
         let t = affines(&self.pose);
-        let table = match (&self.positioner, self.blend) {
-            (Some(p), Blend::Kriging) => Some(&p.prepared.table),
-            (Some(_), Blend::RotationAware) => None,
-            (None, _) => Some(&self.rigid),
-        };
-        let written = match (table, &self.posed_with, &self.positioner) {
-            (Some(table), Some(previous), _) => {
-                let rows = self.rows.get_or_insert_with(|| SegmentRows::new(table));
-                table.pose_changed_into(&t, previous, rows, &mut self.positions, UPLOAD_GAP)
-            }
-            (Some(table), None, _) => table
-                .pose_into(&t, &mut self.positions)
-                .map(|()| all_runs(self.positions.len())),
-            (None, _, Some(p)) => p
+        let rotation_aware = self.positioner.is_some() && self.blend == Blend::RotationAware;
+        // Without the transforms of the last table pose (none yet, or positions of another kind
+        // since), the table poses every node.
+        let previous = self.posed_with.take().unwrap_or_default();
+        let written = match &self.positioner {
+            Some(p) if rotation_aware => p
                 .pose_transforms_into(&t, self.blend, &mut self.positions)
                 .map(|()| all_runs(self.positions.len())),
-            // Without a positioner the rigid table poses.
-            (None, _, None) => Ok(Vec::new()),
+            p => p
+                .as_ref()
+                .map_or(&self.rigid, |p| &p.prepared.table)
+                .pose_changed_into(&t, &previous, &self.rows, &mut self.positions, UPLOAD_GAP),
         }
         .map_err(|e| e.to_string())?;
-        self.posed_with = table.is_some().then_some(t);
+        self.posed_with = (!rotation_aware).then_some(t);
         if !written.is_empty() {
             self.changed = union_runs(&self.changed, &written, UPLOAD_GAP);
             self.report = None;
