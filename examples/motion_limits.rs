@@ -22,6 +22,8 @@ use repose::quality::element_quality;
 use repose::smoothing::{refine_positions, steps_for, Blend, Positioner, PrepareOptions};
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
+/// The positions of a pose.
+type Posed = Res<Vec<[f64; 3]>>;
 /// What a walk calls after every angle `k` of its grid with the positions there; false stops it.
 type Each<'a> = dyn FnMut(usize, &mut Vec<[f64; 3]>) -> bool + 'a;
 /// A walk over the grid of angles.
@@ -170,15 +172,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             // Equal steps of at most `step` to the range end, as `--stepped STEP` walks it.
             let n = (end / step).ceil() as usize;
             let angle = |k: usize| sign * end * k as f64 / n as f64;
-            type Judged = Result<(bool, Vec<[f64; 3]>), Box<dyn std::error::Error>>;
             // The angle between a last pass and a first fail, bisected to `resolution`, with the
-            // positions of the last pass and of the last fail the bisection posed.
-            let bisect = |mut pass: f64, mut fail: f64, at: &dyn Fn(f64) -> Judged| {
+            // positions of the last pass and of the last fail the bisection posed (`at`: the
+            // positions at an angle).
+            let bisect = |mut pass: f64, mut fail: f64, at: &dyn Fn(f64) -> Posed| {
                 let (mut pass_x, mut fail_x) = (None, None);
                 while resolution > 0.0 && (fail - pass).abs() > resolution {
                     let mid = 0.5 * (pass + fail);
-                    let (good, x) = at(mid)?;
-                    if good {
+                    let x = at(mid)?;
+                    if ok(judge(&model, &index, &x)) {
                         (pass, pass_x) = (mid, Some(x));
                     } else {
                         (fail, fail_x) = (mid, Some(x));
@@ -195,7 +197,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Option<Vec<[f64; 3]>>,
                 Option<Vec<[f64; 3]>>,
             );
-            let limit = |walk: &mut Walk, at: &dyn Fn(f64) -> Judged| -> Res<Limit> {
+            let limit = |walk: &mut Walk, at: &dyn Fn(f64) -> Posed| -> Res<Limit> {
                 let (mut pass, mut fail) = (0.0, None);
                 let (mut pass_x, mut fail_x) = (None, None);
                 walk(&mut |k, x| {
@@ -216,11 +218,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Ok((pass, fail, pass_x, fail_x))
             };
             // One pose per angle (plain, rotation-aware): the grid walked by posing each angle.
-            let grid = |at: &dyn Fn(f64) -> Judged| {
+            let grid = |at: &dyn Fn(f64) -> Posed| {
                 limit(
                     &mut |each| {
                         for k in 1..=n {
-                            let (_, mut x) = at(angle(k))?;
+                            let mut x = at(angle(k))?;
                             if !each(k, &mut x) {
                                 break;
                             }
@@ -230,26 +232,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     at,
                 )
             };
-            let plain_at = |a: f64| -> Judged {
-                let x = p.pose(&posture(a))?;
-                Ok((ok(judge(&model, &index, &x)), x))
-            };
-            let aware_at = |a: f64| -> Judged {
-                let x = p.pose_stepped(&posture(a), Blend::RotationAware, 1, &options)?;
-                Ok((ok(judge(&model, &index, &x)), x))
+            let plain_at = |a: f64| -> Posed { Ok(p.pose(&posture(a))?) };
+            let aware_at = |a: f64| -> Posed {
+                Ok(p.pose_stepped(&posture(a), Blend::RotationAware, 1, &options)?)
             };
             let plain = grid(&plain_at)?.0;
             let aware = grid(&aware_at)?.0;
             // Stepped, and stepped and refined: one walk in steps (refining a copy at every angle).
             let stepped = |refine: bool| {
-                let at = |a: f64| -> Judged {
+                let at = |a: f64| -> Posed {
                     let q = posture(a);
                     let mut x =
                         p.pose_stepped(&q, Blend::Kriging, steps_for(&q, step), &options)?;
                     if refine {
                         refine_positions(&model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
                     }
-                    Ok((ok(judge(&model, &index, &x)), x))
+                    Ok(x)
                 };
                 limit(
                     &mut |each| {
