@@ -483,19 +483,19 @@ impl Mesh<'_> {
     /// The sum of the untangling measures (see [`crate::body::hex_tangle`]: 0 when every corner
     /// reaches the target, more negative the worse) of `hs`, and of the shells `ss` short of
     /// [`SKIN_TARGET`]; `None` when a hex of `hs` marked `upright` is inverted, a shell of `ss`
-    /// marked `upright` folded, or an edge at a node of `group` is shorter than allowed.
+    /// marked `unfolded` folded, or an edge at a node of `group` is shorter than allowed.
     fn tangle(
         &self,
         x: &[[f64; 3]],
         group: &[usize],
         (hs, ss): (&[u32], &[u32]),
         target: f64,
-        (upright, flat): (&[bool], &[bool]),
+        (upright, unfolded): (&[bool], &[bool]),
     ) -> Option<f64> {
         let mut tangle = 0.0;
         for (k, &s) in ss.iter().enumerate() {
             let sj = self.shell_sj(x, s);
-            if flat[k] && sj <= 0.0 {
+            if unfolded[k] && sj <= 0.0 {
                 return None;
             }
             tangle += (sj - SKIN_TARGET).min(0.0);
@@ -526,8 +526,8 @@ impl Mesh<'_> {
         let ss = Self::at(&self.node_shells, group);
         // No move may invert a hex that is not inverted, nor fold a shell that is not folded.
         let upright: Vec<bool> = hs.iter().map(|&h| self.sj(x, h) > 0.0).collect();
-        let flat: Vec<bool> = ss.iter().map(|&s| self.shell_sj(x, s) > 0.0).collect();
-        let Some(mut q) = self.tangle(x, group, (&hs, &ss), target, (&upright, &flat)) else {
+        let unfolded: Vec<bool> = ss.iter().map(|&s| self.shell_sj(x, s) > 0.0).collect();
+        let Some(mut q) = self.tangle(x, group, (&hs, &ss), target, (&upright, &unfolded)) else {
             return false;
         };
         if q >= 0.0 {
@@ -577,7 +577,8 @@ impl Mesh<'_> {
                     offset[2] + step * d[2],
                 ];
                 place(x, o);
-                let Some(qn) = self.tangle(x, group, (&hs, &ss), target, (&upright, &flat)) else {
+                let Some(qn) = self.tangle(x, group, (&hs, &ss), target, (&upright, &unfolded))
+                else {
                     continue;
                 };
                 if qn > q + 1e-12
