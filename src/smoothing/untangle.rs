@@ -183,7 +183,7 @@ impl ModelMesh {
             &movable,
             (&slide, &outward, &guard),
             target,
-            200,
+            (200, POLISH_SWEEPS),
         )
     }
 
@@ -308,6 +308,13 @@ const SKIN_TARGET: f64 = 0.2;
 /// Hex neighbourhoods around the bad hexes that [`refine_positions`] relaxes.
 const RELAX_RINGS: usize = 3;
 
+/// Hex neighbourhoods around the hexes still bad after the untangling's moves whose nodes are
+/// polished worst first, and how far above the target the polishing lifts what it can.
+const POLISH_RINGS: usize = 2;
+const POLISH_MARGIN: f64 = 0.1;
+/// At most this many polishing sweeps (each visits every node near a bad hex once).
+const POLISH_SWEEPS: usize = 50;
+
 /// The movable nodes of the hexes within `rings` hex neighbourhoods (sharing a node) of a hex
 /// below `target`.
 fn near_bad(
@@ -405,6 +412,20 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// Whether ascending `a` comes after ascending `b` in the leximin order (the first value that
+/// differs by more than rounding is larger in `a`).
+fn leximin_above(a: &[f64], b: &[f64]) -> bool {
+    for (p, q) in a.iter().zip(b) {
+        if p > &(q + 1e-12) {
+            return true;
+        }
+        if p < &(q - 1e-12) {
+            return false;
+        }
+    }
+    false
+}
+
 /// The contacts' master solids a move must not take a slave node into (deeper than
 /// [`PUSH_OUT_TOL`]) when it was not that deep before.
 struct Guard<'a> {
@@ -480,6 +501,124 @@ impl Mesh<'_> {
         shell_sj(x, &self.shells[s as usize])
     }
 
+    /// The part of offset `o` node `v` may take: all of it, or its component in the plane `v`
+    /// slides in (off the plane too where `v` may move outward and `o` points that way); nothing
+    /// for a held node.
+    fn allowed(&self, v: usize, o: [f64; 3]) -> [f64; 3] {
+        match self.slide.get(v).copied().flatten() {
+            Some(n) if n[0].is_nan() => [0.0; 3],
+            Some(n) => {
+                let d = o[0] * n[0] + o[1] * n[1] + o[2] * n[2];
+                if d > 0.0 && self.outward.get(v).copied().unwrap_or(false) {
+                    o
+                } else {
+                    [o[0] - d * n[0], o[1] - d * n[1], o[2] - d * n[2]]
+                }
+            }
+            None => o,
+        }
+    }
+
+    /// The scaled Jacobians of the hexes `hs` and shells `ss` at node `v`, each capped at `cap`,
+    /// in ascending order; `None` where an edge at `v` is shorter than allowed.
+    /// `None` too where a hex of `hs` marked `upright` is inverted or a shell of `ss` marked
+    /// `unfolded` folded.
+    fn capped(
+        &self,
+        x: &[[f64; 3]],
+        v: usize,
+        (hs, ss): (&[u32], &[u32]),
+        cap: f64,
+        (upright, unfolded): (&[bool], &[bool]),
+    ) -> Option<Vec<f64>> {
+        let mut q = Vec::with_capacity(hs.len() + ss.len());
+        for (k, &h) in hs.iter().enumerate() {
+            let hex = &self.hexes[h as usize];
+            for e in EDGES {
+                let (a, b) = (hex[e[0]] as usize, hex[e[1]] as usize);
+                if (a == v || b == v) && dist(x[a], x[b]) < self.min_edge[v] {
+                    return None;
+                }
+            }
+            let sj = self.sj(x, h);
+            if upright[k] && sj <= 0.0 {
+                return None;
+            }
+            q.push(sj.min(cap));
+        }
+        // A shell's target is its own: scaled to the hexes' so that both compare on one scale.
+        for (k, &s) in ss.iter().enumerate() {
+            let sj = self.shell_sj(x, s);
+            if unfolded[k] && sj <= 0.0 {
+                return None;
+            }
+            q.push(sj.min(SKIN_TARGET) * cap / SKIN_TARGET);
+        }
+        q.sort_unstable_by(f64::total_cmp);
+        Some(q)
+    }
+
+    /// Worst-first polishing of node `v`: a pattern search (directions `dirs`, shrinking step)
+    /// for the position at which the scaled Jacobians of its hexes and shells, capped at `cap`,
+    /// are largest in the leximin order (the least first, then the next, ...). A neighbour of a
+    /// bad hex may so make room for it without being made bad itself, which a move judged by the
+    /// bad hexes alone cannot see. Whether it moved.
+    fn polish(&self, x: &mut [[f64; 3]], v: usize, cap: f64, dirs: &[[f64; 3]]) -> bool {
+        let (hs, ss) = (&self.node_hexes[v], &self.node_shells[v]);
+        let upright: Vec<bool> = hs.iter().map(|&h| self.sj(x, h) > 0.0).collect();
+        let unfolded: Vec<bool> = ss.iter().map(|&s| self.shell_sj(x, s) > 0.0).collect();
+        let keep = (upright.as_slice(), unfolded.as_slice());
+        let Some(mut q) = self.capped(x, v, (hs, ss), cap, keep) else {
+            return false;
+        };
+        if q.first().is_none_or(|&w| w >= cap) {
+            return false;
+        }
+        let guarded = !self.guard.slave_of[v].is_empty() && !self.guard.deep(v, x[v]);
+        let base = x[v];
+        let mut step = 2.0 * self.min_edge[v];
+        let floor = 0.05 * self.min_edge[v];
+        let (mut offset, mut moved, mut tries) = ([0.0; 3], false, 0);
+        while step > floor && tries < 60 {
+            tries += 1;
+            let mut best: Option<(Vec<f64>, [f64; 3])> = None;
+            for d in dirs {
+                let o = self.allowed(
+                    v,
+                    [
+                        offset[0] + step * d[0],
+                        offset[1] + step * d[1],
+                        offset[2] + step * d[2],
+                    ],
+                );
+                x[v] = [base[0] + o[0], base[1] + o[1], base[2] + o[2]];
+                if guarded && self.guard.deep(v, x[v]) {
+                    continue;
+                }
+                let Some(qn) = self.capped(x, v, (hs, ss), cap, keep) else {
+                    continue;
+                };
+                if leximin_above(&qn, best.as_ref().map_or(&q, |b| &b.0)) {
+                    best = Some((qn, o));
+                }
+            }
+            match best {
+                Some((qn, o)) => {
+                    offset = o;
+                    q = qn;
+                    moved = true;
+                }
+                None => step *= 0.5,
+            }
+            x[v] = [
+                base[0] + offset[0],
+                base[1] + offset[1],
+                base[2] + offset[2],
+            ];
+        }
+        moved
+    }
+
     /// The sum of the untangling measures (see [`crate::body::hex_tangle`]: 0 when every corner
     /// reaches the target, more negative the worse) of `hs`, and of the shells `ss` short of
     /// [`SKIN_TARGET`]; `None` when a hex of `hs` marked `upright` is inverted, a shell of `ss`
@@ -552,18 +691,7 @@ impl Mesh<'_> {
         let mut tries = 0;
         let place = |x: &mut [[f64; 3]], o: [f64; 3]| {
             for (k, &v) in group.iter().enumerate() {
-                let o = match self.slide.get(v).copied().flatten() {
-                    Some(n) if n[0].is_nan() => [0.0; 3],
-                    Some(n) => {
-                        let d = o[0] * n[0] + o[1] * n[1] + o[2] * n[2];
-                        if d > 0.0 && self.outward.get(v).copied().unwrap_or(false) {
-                            o
-                        } else {
-                            [o[0] - d * n[0], o[1] - d * n[1], o[2] - d * n[2]]
-                        }
-                    }
-                    None => o,
-                };
+                let o = self.allowed(v, o);
                 x[v] = [base[k][0] + o[0], base[k][1] + o[1], base[k][2] + o[2]];
             }
         };
@@ -631,7 +759,7 @@ pub fn untangle_sliding(
         movable,
         (slide, &[], &guard),
         target,
-        max_sweeps,
+        (max_sweeps, POLISH_SWEEPS.min(max_sweeps)),
     )
 }
 
@@ -643,7 +771,7 @@ fn untangle_constrained(
     movable: &[bool],
     (slide, outward, guard): (&[Option<[f64; 3]>], &[bool], &Guard),
     target: f64,
-    max_sweeps: usize,
+    (max_sweeps, polish_sweeps): (usize, usize),
 ) -> UntangleReport {
     // Aim a hair above the target: a hex left exactly at it must still read as at it when the
     // scaled Jacobian is evaluated again elsewhere, in another order of rounding.
@@ -800,6 +928,47 @@ fn untangle_constrained(
             break;
         }
     }
+    // What the bad hexes' own moves could not lift: worst-first polishing of the nodes within
+    // POLISH_RINGS hex neighbourhoods of them, sweep after sweep while it helps; kept only if it
+    // leaves fewer inverted hexes, or as many and fewer below the target, or as many of both and a
+    // higher least scaled Jacobian.
+    let before = x.to_vec();
+    let moved_before = moved.clone();
+    let judge = |x: &[[f64; 3]]| {
+        let (below, inverted) = count(x);
+        let worst = (0..hexes.len())
+            .filter(|&h| valid[h])
+            .map(|h| mesh.sj(x, h as u32))
+            .fold(f64::INFINITY, f64::min);
+        (inverted, below, -worst)
+    };
+    let unpolished = judge(x);
+    let mut polished = false;
+    for _ in 0..polish_sweeps {
+        let bad: Vec<bool> = (0..hexes.len())
+            .map(|h| valid[h] && mesh.sj(x, h as u32) < target)
+            .collect();
+        if !bad.contains(&true) {
+            break;
+        }
+        let active = near_bad(x, hexes, &vec![true; n], target, POLISH_RINGS);
+        let mut any = false;
+        for v in (0..n).filter(|&v| active[v] && !mesh.node_hexes[v].is_empty()) {
+            if mesh.polish(x, v, target + POLISH_MARGIN, &dirs) {
+                moved[v] = true;
+                any = true;
+            }
+        }
+        polished = true;
+        report.sweeps += 1;
+        if !any {
+            break;
+        }
+    }
+    if polished && judge(x) >= unpolished {
+        x.copy_from_slice(&before);
+        moved = moved_before;
+    }
     let (below_after, inverted_after) = count(x);
     report.below_after = below_after;
     report.inverted_after = inverted_after;
@@ -870,6 +1039,82 @@ pub(super) mod tests {
     }
 
     #[test]
+    fn polishing_lifts_what_the_bad_hexes_own_moves_leave_below_the_target() {
+        // Every interior node thrown about (a state found by search in which the moves of the bad
+        // hexes' nodes leave one hex below 0.2 and two movable nodes unmoved).
+        let (mut x, hexes, movable) = block();
+        for (v, p) in x.iter_mut().enumerate() {
+            if movable[v] {
+                let t = v as f64 + 210.0 * 13.1;
+                p[0] += 0.5 * (1.7 * t).sin();
+                p[1] += 0.5 * (2.3 * t).cos();
+                p[2] += 0.5 * (0.9 * t).sin();
+            }
+        }
+        let guard = Guard::new(&[], x.len());
+        let run = |polish: usize| {
+            let mut y = x.clone();
+            let r = untangle_constrained(
+                &mut y,
+                (&hexes, &[]),
+                &movable,
+                (&[], &[], &guard),
+                0.2,
+                (20, polish),
+            );
+            (y, r)
+        };
+        let (_, plain) = run(0);
+        assert!(plain.below_after > 0 && plain.moved < 8, "{plain:?}");
+        let (y, polished) = run(20);
+        assert_eq!(
+            (polished.below_after, polished.inverted_after),
+            (0, 0),
+            "{polished:?}"
+        );
+        assert_eq!(polished.moved, 8, "{polished:?}");
+        let worst = (0..hexes.len())
+            .map(|h| hex_scaled_jacobian(&hexes[h].map(|v| y[v as usize])))
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "{worst}");
+        for (i, p) in y.iter().enumerate() {
+            if !movable[i] {
+                assert_eq!(*p, x[i], "node {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_mesh_untangled_to_the_target_is_not_polished() {
+        // The polishing starts only where the untangling's own moves left a hex below the target.
+        let (mut x, hexes, movable) = block();
+        x[21] = [2.4, 2.3, 2.2];
+        let guard = Guard::new(&[], x.len());
+        let mut a = x.clone();
+        let ra = untangle_constrained(
+            &mut a,
+            (&hexes, &[]),
+            &movable,
+            (&[], &[], &guard),
+            0.2,
+            (20, 0),
+        );
+        let mut b = x.clone();
+        let rb = untangle_constrained(
+            &mut b,
+            (&hexes, &[]),
+            &movable,
+            (&[], &[], &guard),
+            0.2,
+            (20, 20),
+        );
+        // Nothing was left below the target, so there was nothing to polish.
+        assert_eq!(ra.below_after, 0);
+        assert_eq!(a, b);
+        assert_eq!(ra, rb);
+    }
+
+    #[test]
     fn a_sliding_node_moves_only_in_its_plane() {
         let (mut x, hexes, movable) = block();
         x[21] = [2.4, 2.3, 2.2];
@@ -930,7 +1175,7 @@ pub(super) mod tests {
                 &movable,
                 (&slide, &outward, &guard),
                 0.2,
-                20,
+                (20, 20),
             );
             (x[21], r)
         };
@@ -1050,7 +1295,14 @@ pub(super) mod tests {
         };
         assert!(sj(&x) > 0.5);
         let run = |x: &mut [[f64; 3]], shells: &[Vec<u32>]| {
-            untangle_constrained(x, (&hexes, shells), &movable, (&[], &[], &guard), 0.2, 20)
+            untangle_constrained(
+                x,
+                (&hexes, shells),
+                &movable,
+                (&[], &[], &guard),
+                0.2,
+                (20, 20),
+            )
         };
         let mut blind = x.clone();
         let r = run(&mut blind, &[]);
