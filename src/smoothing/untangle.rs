@@ -7,7 +7,13 @@
 //! by how far short they are.
 //! Moves are pattern searches (14 directions, shrinking step) of single nodes, then of the movable
 //! nodes of each bad hex's faces and of the whole hex together (a sheared layer must move as one),
-//! and of each folded shell.
+//! and of each folded shell. What those moves leave below the target is then polished worst first:
+//! each movable node within two hex neighbourhoods of a bad hex moves (the same pattern search) to
+//! where the scaled Jacobians of its elements, capped a little above the target, are largest in
+//! the leximin order (the least first, then the next): a neighbour of a bad hex makes room for it
+//! without becoming bad itself, which a move judged by the bad hexes alone cannot see. The
+//! polishing is kept only if it leaves fewer inverted hexes, or as many and fewer below the
+//! target, or as many of both and a higher least scaled Jacobian.
 //! Bones and other fixed nodes stay; a node given a plane (the skin's nodes in their tangent
 //! plane, nodes just moved out of a bone on its surface) slides in it; a node moved out of a bone
 //! may also move further out. No edge may shrink below a fifth of its length before untangling, so
