@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use super::cache::{self, CacheError};
-use super::prepare::{prepare_with_progress, PrepareError, PrepareOptions, Prepared, Region};
+use super::prepare::{prepare_with_homes, prepare_with_progress, PrepareError, PrepareOptions, Prepared, Region};
 use super::rotational::{pose_rotation_aware, RegionFrame};
 use super::table::{Affine, PoseError};
 use crate::anatomy::{AnatomyError, Binding, SegmentNodes};
@@ -358,8 +358,14 @@ impl Positioner {
                     proximal: f.proximal,
                 });
             }
-            let prepared =
-                prepare_with_progress(&x, &self.bone, segments, &regions, options, &mut |_, _| {})?;
+            let prepared = prepare_with_homes(
+                &x,
+                &self.bone,
+                &self.prepared.home,
+                segments,
+                &regions,
+                options,
+            )?;
             let d = isometries_to_affines(&delta);
             x = match blend {
                 Blend::Kriging => prepared.table.pose(&d)?,

@@ -167,7 +167,67 @@ pub fn prepare_with_progress(
     options: &PrepareOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Prepared, PrepareError> {
+    prepare_homed(
+        positions,
+        bone_segment,
+        None,
+        segments,
+        regions,
+        options,
+        progress,
+    )
+}
+
+/// As [`prepare`], every node keeping the home segment `home` gives it (a posture's tissue hangs
+/// on the bones it hung on at rest: found again where the bones have moved, a node near two bones
+/// outside every region could change bones between two steps of a stepped pose and tear from its
+/// neighbours).
+pub fn prepare_with_homes(
+    positions: &[[f64; 3]],
+    bone_segment: &[Option<u32>],
+    home: &[u32],
+    segments: usize,
+    regions: &[Region],
+    options: &PrepareOptions,
+) -> Result<Prepared, PrepareError> {
+    prepare_homed(
+        positions,
+        bone_segment,
+        Some(home),
+        segments,
+        regions,
+        options,
+        &mut |_, _| {},
+    )
+}
+
+fn prepare_homed(
+    positions: &[[f64; 3]],
+    bone_segment: &[Option<u32>],
+    home: Option<&[u32]>,
+    segments: usize,
+    regions: &[Region],
+    options: &PrepareOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Prepared, PrepareError> {
     let n = positions.len();
+    if let Some(home) = home {
+        if home.len() != n {
+            return Err(PrepareError::Length {
+                what: "home segments",
+                expected: n,
+                got: home.len(),
+            });
+        }
+        if let Some((node, &segment)) = home.iter().enumerate().find(|(_, &s)| s as usize >= segments)
+        {
+            return Err(PrepareError::BadSegment {
+                node,
+                segment,
+                segments,
+            });
+        }
+    }
     if bone_segment.len() != n {
         return Err(PrepareError::Length {
             what: "bone segments",
@@ -206,7 +266,11 @@ pub fn prepare_with_progress(
     if bone_segment.iter().all(Option::is_none) {
         return Err(PrepareError::NoBone);
     }
-    let home = home_segments(positions, bone_segment);
+    let home = match home {
+        // A bone node's home is its own segment.
+        Some(h) => (0..n).map(|i| bone_segment[i].unwrap_or(h[i])).collect(),
+        None => home_segments(positions, bone_segment),
+    };
 
     // Each soft node belongs to the region it is deepest in (smallest distance / radius).
     let region_of: Vec<Option<u32>> = (0..n)
