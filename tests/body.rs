@@ -1527,6 +1527,78 @@ mod on_the_reference_body {
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
+    /// Shoulder external rotation 80 deg (of 90), stepped and refined. Each step solves the regions
+    /// again where the tissue lies; it used to find every node's home bone again there too, and
+    /// the tissue of the back of the arm, outside every region, changed bones between two steps
+    /// and tore from its neighbours: 14 hexes inverted at 68 deg, 9 after the refinement
+    /// (measured). Now the tissue outside the regions moves rigidly with the bone it hung on at
+    /// rest, and the refinement leaves every hex at 0.2 or more.
+    #[test]
+    fn stepped_tissue_keeps_its_bone_through_shoulder_external_rotation() {
+        let b = standard();
+        let p = positioner();
+        let motion = "shoulder_r.internal_rotation";
+        let mut x = stepped_10(p, motion, -80.0);
+        let pose = p
+            .skeleton
+            .forward(&Posture::new().with(motion, -80.0))
+            .expect("pose");
+        let mut outside = 0;
+        for (i, n) in b.model.nodes.iter().enumerate() {
+            if p.prepared.region_of[i].is_some() || p.bone[i].is_some() {
+                continue;
+            }
+            let t = pose.world_from_segment[p.prepared.home[i] as usize];
+            let q = t * nalgebra::Point3::from(n.pos);
+            assert!(
+                (0..3).all(|k| (x[i][k] - q[k]).abs() < 1e-6),
+                "node {} ({:?}) is not where its bone took it: {:?}, not {:?}",
+                n.id,
+                n.pos,
+                x[i],
+                q
+            );
+            outside += 1;
+        }
+        assert!(outside > 10_000, "{outside} nodes outside the regions");
+        let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+        assert_eq!(
+            (q.untangle.inverted_after, q.untangle.below_after),
+            (0, 0),
+            "{q:?}"
+        );
+        let worst = hex_sjs(&b.model, &x)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+    }
+
+    /// Elbow flexion 115 deg, stepped and refined: the untangling's moves of the bad hexes' own
+    /// nodes leave one skin-layer hex of the elbow pit at a scaled Jacobian of 0.15 (measured);
+    /// polishing the nodes around it worst first makes room for it, and every hex ends at 0.2 or
+    /// more with no bone node moved.
+    #[test]
+    fn polishing_takes_elbow_flexion_to_115_deg() {
+        let b = standard();
+        let p = positioner();
+        let mut x = stepped_10(p, "elbow_r.flexion", 115.0);
+        let before = x.clone();
+        let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+        assert_eq!(
+            (q.untangle.inverted_after, q.untangle.below_after),
+            (0, 0),
+            "{q:?}"
+        );
+        let worst = hex_sjs(&b.model, &x)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+        let on_bone = b.model.bone_part_nodes(&b.model.node_index());
+        for (i, (a, z)) in before.iter().zip(&x).enumerate() {
+            assert!(a == z || !on_bone[i], "bone node {i} moved");
+        }
+    }
+
     /// Stepped posing: one step is the blend table; in ten the bones still land exactly where
     /// forward kinematics puts them, and at 100 deg of knee flexion (the goal) the soft
     /// tissue inverts far fewer hexes than in one step; the refinement then moves the lining out of
