@@ -424,6 +424,64 @@ mod limb {
         assert!(p.table.pose(&[IDENTITY, nan]).is_err());
     }
 
+    /// Given the homes `prepare` finds, `prepare_with_homes` builds the same table; given others,
+    /// the soft nodes outside the region move rigidly with the home they are given, the region's
+    /// nodes do not change, and bad homes are refused.
+    #[test]
+    fn homes_given_are_kept() {
+        use repose::smoothing::{home_segments, prepare_with_homes};
+        let l = limb();
+        let opts = PrepareOptions::default();
+        let own = home_segments(&l.positions, &l.bone);
+        let p = prepare(&l.positions, &l.bone, 2, &region(), &opts).expect("prepares");
+        let q =
+            prepare_with_homes(&l.positions, &l.bone, &own, 2, &region(), &opts).expect("prepares");
+        let t = [IDENTITY, knee(40.0)];
+        assert_eq!(
+            p.table.pose(&t).expect("poses"),
+            q.table.pose(&t).expect("poses")
+        );
+        assert_eq!(p.home, q.home);
+        // Every soft node handed to the other segment: outside the region it follows that one;
+        // bone nodes keep their own.
+        let swapped: Vec<u32> = own.iter().map(|&s| 1 - s).collect();
+        let r = prepare_with_homes(&l.positions, &l.bone, &swapped, 2, &region(), &opts)
+            .expect("prepares");
+        let (a, b) = (
+            p.table.pose(&t).expect("poses"),
+            r.table.pose(&t).expect("poses"),
+        );
+        let mut outside = 0;
+        for (i, x) in l.positions.iter().enumerate() {
+            match (l.bone[i], r.region_of[i]) {
+                (Some(s), _) => assert_eq!(r.home[i], s),
+                (None, None) => {
+                    outside += 1;
+                    assert_eq!(r.home[i], swapped[i]);
+                    let want = apply(&t[swapped[i] as usize], x);
+                    assert!(
+                        close(&b[i], &want, 1e-9),
+                        "node {i}: {:?} not {want:?}",
+                        b[i]
+                    );
+                    assert!(!close(&a[i], &want, 1e-3), "node {i} moved the same");
+                }
+                (None, Some(_)) => {}
+            }
+        }
+        assert!(outside > 100, "{outside}");
+        assert!(matches!(
+            prepare_with_homes(&l.positions, &l.bone, &own[1..], 2, &region(), &opts),
+            Err(PrepareError::Length { .. })
+        ));
+        let mut bad = own.clone();
+        bad[5] = 9;
+        assert!(matches!(
+            prepare_with_homes(&l.positions, &l.bone, &bad, 2, &region(), &opts),
+            Err(PrepareError::BadSegment { node: 5, .. })
+        ));
+    }
+
     #[test]
     fn rotation_aware_blend_is_exact_at_bones_and_for_rigid_motions() {
         use repose::smoothing::{pose_rotation_aware, RegionFrame};

@@ -17,8 +17,8 @@ pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
 pub use pairs::{drifting, joint_pairs, merge, tolerance, Drift, NodePair};
 pub use positioner::{affines, bone_segments, steps_for, Blend, Positioner, PositionerError};
 pub use prepare::{
-    home_segments, prepare, prepare_with_homes, prepare_with_progress, rigid_table, PrepareError, PrepareOptions,
-    Prepared, Region, RegionSetup,
+    home_segments, prepare, prepare_with_homes, prepare_with_progress, rigid_table, PrepareError,
+    PrepareOptions, Prepared, Region, RegionSetup,
 };
 pub use relax::{relax, RelaxReport};
 pub use rotational::{pose_rotation_aware, RegionFrame};

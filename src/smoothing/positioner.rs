@@ -4,7 +4,9 @@
 use std::collections::BTreeMap;
 
 use super::cache::{self, CacheError};
-use super::prepare::{prepare_with_homes, prepare_with_progress, PrepareError, PrepareOptions, Prepared, Region};
+use super::prepare::{
+    prepare_with_homes, prepare_with_progress, PrepareError, PrepareOptions, Prepared, Region,
+};
 use super::rotational::{pose_rotation_aware, RegionFrame};
 use super::table::{Affine, PoseError};
 use crate::anatomy::{AnatomyError, Binding, SegmentNodes};

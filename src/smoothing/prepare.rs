@@ -219,7 +219,10 @@ fn prepare_homed(
                 got: home.len(),
             });
         }
-        if let Some((node, &segment)) = home.iter().enumerate().find(|(_, &s)| s as usize >= segments)
+        if let Some((node, &segment)) = home
+            .iter()
+            .enumerate()
+            .find(|(_, &s)| s as usize >= segments)
         {
             return Err(PrepareError::BadSegment {
                 node,
