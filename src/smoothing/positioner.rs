@@ -282,8 +282,9 @@ impl Positioner {
     /// is a small rotation, which a blend of the segments' motions follows without the shrinkage a
     /// single large one causes. The first step uses the prepared table; every later one solves again
     /// the regions whose segments move relative to each other in that step (the others move
-    /// rigidly). Posture-dependent, so for exports and sweeps, not for every slider move. `steps` 1
-    /// is [`Positioner::pose_with`].
+    /// rigidly). Every node keeps the home segment of the prepared table: the tissue outside the
+    /// regions moves rigidly with the bone it hangs on at rest. Posture-dependent, so for exports
+    /// and sweeps, not for every slider move. `steps` 1 is [`Positioner::pose_with`].
     pub fn pose_stepped(
         &self,
         posture: &Posture,
