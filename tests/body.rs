@@ -1376,6 +1376,11 @@ mod on_the_reference_body {
             .collect()
     }
 
+    /// The least scaled Jacobian of the model's hexes at positions `x`.
+    fn worst_hex(model: &repose::model::FeModel, x: &[[f64; 3]]) -> f64 {
+        hex_sjs(model, x).into_iter().fold(f64::INFINITY, f64::min)
+    }
+
     /// Inverted hexes of the model at positions `x`.
     fn inverted(model: &repose::model::FeModel, x: &[[f64; 3]]) -> usize {
         hex_sjs(model, x).iter().filter(|&&q| q <= 0.0).count()
@@ -1456,9 +1461,7 @@ mod on_the_reference_body {
             (0, 0),
             "{q:?}"
         );
-        let worst = hex_sjs(&b.model, &x)
-            .into_iter()
-            .fold(f64::INFINITY, f64::min);
+        let worst = worst_hex(&b.model, &x);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
         let on_bone = b.model.bone_part_nodes(&b.model.node_index());
         for (i, (a, z)) in before.iter().zip(&x).enumerate() {
@@ -1491,9 +1494,7 @@ mod on_the_reference_body {
         assert!(folded(&x) > 0, "the pose itself folds the skin");
         refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
         assert_eq!(folded(&x), 0);
-        let worst = hex_sjs(&b.model, &x)
-            .into_iter()
-            .fold(f64::INFINITY, f64::min);
+        let worst = worst_hex(&b.model, &x);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
@@ -1521,9 +1522,7 @@ mod on_the_reference_body {
         let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
         assert!(q.pushed_out > 0, "{q:?}");
         assert_eq!(deepest(&x), 0.0);
-        let worst = hex_sjs(&b.model, &x)
-            .into_iter()
-            .fold(f64::INFINITY, f64::min);
+        let worst = worst_hex(&b.model, &x);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
@@ -1567,9 +1566,7 @@ mod on_the_reference_body {
             (0, 0),
             "{q:?}"
         );
-        let worst = hex_sjs(&b.model, &x)
-            .into_iter()
-            .fold(f64::INFINITY, f64::min);
+        let worst = worst_hex(&b.model, &x);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
@@ -1589,9 +1586,7 @@ mod on_the_reference_body {
             (0, 0),
             "{q:?}"
         );
-        let worst = hex_sjs(&b.model, &x)
-            .into_iter()
-            .fold(f64::INFINITY, f64::min);
+        let worst = worst_hex(&b.model, &x);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
         let on_bone = b.model.bone_part_nodes(&b.model.node_index());
         for (i, (a, z)) in before.iter().zip(&x).enumerate() {
@@ -1639,9 +1634,7 @@ mod on_the_reference_body {
             assert_eq!(c.nodes, 0, "{c:?}");
         }
         let index = b.model.node_index();
-        let worst = hex_sjs(&b.model, &stepped)
-            .into_iter()
-            .fold(f64::INFINITY, f64::min);
+        let worst = worst_hex(&b.model, &stepped);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
         let mut skin = vec![false; b.model.nodes.len()];
         for e in b.model.elements.iter().filter(|e| e.kind.is_shell()) {
