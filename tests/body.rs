@@ -1444,15 +1444,16 @@ mod on_the_reference_body {
             .expect("poses")
     }
 
-    /// Elbow flexion 90 deg, stepped: the untangling alone leaves two hexes of the flesh at the
-    /// elbow pit below a scaled Jacobian of 0.2 (0.16, measured); with the tissue around them
-    /// relaxed first (an elastic energy against the rest shape, `smoothing::relax`) the refinement
-    /// leaves none, the whole model at 0.2 or more, and no bone node moves.
+    /// Elbow flexion 110 deg, stepped: the untangling alone leaves two hexes of the flesh at the
+    /// elbow pit inverted and nine below a scaled Jacobian of 0.2 (measured); with the tissue
+    /// around them relaxed first (an elastic energy against the rest shape, `smoothing::relax`) the
+    /// refinement leaves none, the whole model at 0.2 or more, and no bone node moves. (At 90 deg
+    /// both ways now end at 0.2002: a tie that rounding decides.)
     #[test]
-    fn relaxing_the_tissue_first_takes_elbow_flexion_to_90_deg() {
+    fn relaxing_the_tissue_first_takes_elbow_flexion_to_110_deg() {
         let b = standard();
         let p = positioner();
-        let mut x = stepped_10(p, "elbow_r.flexion", 90.0);
+        let mut x = stepped_10(p, "elbow_r.flexion", 110.0);
         let before = x.clone();
         let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
         assert!(q.relaxed, "{q:?}");

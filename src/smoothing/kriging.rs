@@ -103,6 +103,29 @@ impl Reflectors {
         }
     }
 
+    /// `Qᵀ M Q` of a symmetric `m` (n x n), in place. Each reflector is a rank-two update,
+    /// `H M H = M - u wᵀ - w uᵀ` with `p = τ M u` and `w = p - (τ/2)(uᵀp) u`: three sweeps over the
+    /// columns per reflector, and the result stays exactly symmetric.
+    fn congruence(&self, m: &mut DMatrix<f64>) {
+        let n = m.nrows();
+        let mut w = vec![0.0; n];
+        for j in 0..4 {
+            let (u, tau) = (&self.u[j], self.tau[j]);
+            w.fill(0.0);
+            for (col, &uc) in m.as_slice().chunks_exact(n).zip(u).skip(j) {
+                let f = tau * uc;
+                w.iter_mut().zip(col).for_each(|(wi, mi)| *wi += f * mi);
+            }
+            let k = 0.5 * tau * u.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>();
+            w.iter_mut().zip(u).for_each(|(wi, ui)| *wi -= k * ui);
+            for ((col, &uc), &wc) in m.as_mut_slice().chunks_exact_mut(n).zip(u).zip(&w) {
+                for ((mi, ui), wi) in col.iter_mut().zip(u).zip(&w) {
+                    *mi -= ui * wc + wi * uc;
+                }
+            }
+        }
+    }
+
     fn apply(&self, j: usize, m: &mut DMatrix<f64>) {
         let (u, tau) = (&self.u[j], self.tau[j]);
         for mut col in m.column_iter_mut() {
@@ -150,6 +173,152 @@ fn system_matrix(scaled: &[[f64; 3]], kernel: Kernel, nugget: f64) -> DMatrix<f6
     m
 }
 
+/// The kernel block `K + λI` of scaled points (n x n, exactly symmetric), a column at a time.
+fn kernel_matrix(scaled: &[[f64; 3]], kernel: Kernel, nugget: f64) -> DMatrix<f64> {
+    let n = scaled.len();
+    let mut k = DMatrix::<f64>::zeros(n, n);
+    for (j, col) in k.as_mut_slice().chunks_exact_mut(n).enumerate() {
+        kernel_column(scaled, &scaled[j], kernel, col);
+        col[j] += nugget;
+    }
+    k
+}
+
+/// `out[i] = K(|points[i] - x|)`, written so that it vectorises.
+fn kernel_column(points: &[[f64; 3]], x: &[f64; 3], kernel: Kernel, out: &mut [f64]) {
+    for (o, p) in out.iter_mut().zip(points) {
+        *o = ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2)).sqrt();
+    }
+    if kernel == Kernel::Cubic {
+        out.iter_mut().for_each(|h| *h = *h * *h * *h);
+    }
+}
+
+/// Columns per panel of [`cholesky_blocked`].
+const PANEL: usize = 64;
+
+/// The rows of a column-major block packed four at a time for [`add_products`]: sliver `s` holds
+/// rows `4s..4s+4` for every `k` in turn (`[s][k][row]`), the last one padded with zeros.
+struct Slivers {
+    data: Vec<f64>,
+    kk: usize,
+}
+
+impl Slivers {
+    /// Rows `0..rows` of the column-major `src` (element `(r, k)` at `src[r + k * ld]`), `kk` columns.
+    fn pack(src: &[f64], ld: usize, rows: usize, kk: usize) -> Slivers {
+        let mut data = vec![0.0; rows.div_ceil(4) * 4 * kk];
+        for (s, sliver) in data.chunks_exact_mut(4 * kk).enumerate() {
+            let rs = (rows - 4 * s).min(4);
+            for (k, four) in sliver.chunks_exact_mut(4).enumerate() {
+                four[..rs].copy_from_slice(&src[k * ld + 4 * s..k * ld + 4 * s + rs]);
+            }
+        }
+        Slivers { data, kk }
+    }
+
+    /// Slivers from the one holding row `r` (a multiple of 4) on.
+    fn starting_at(&self, r: usize) -> &[f64] {
+        &self.data[r / 4 * 4 * self.kk..]
+    }
+}
+
+/// `C += A Bᵀ`, or `C -= A Bᵀ` with `negate`, for column-major `C` (`rows` x `cols`, leading
+/// dimension `ldc`) and `A` (`rows` x `kk`), `B` (`cols` x `kk`) packed in [`Slivers`]. Each
+/// product is added to its element of `C` on its own, in the order of `k`, so the result does not
+/// depend on the tiling, the target or the CPU: the browser's blend table equals the CLI's bit for
+/// bit (a BLAS such as matrixmultiply picks its kernel by CPU feature and sums in its own order).
+/// Tiles of 4 x 4 keep `C` in registers, and the loops vectorise (SSE2, wasm SIMD).
+fn add_products(
+    c: &mut [f64],
+    ldc: usize,
+    dims: (usize, usize, usize),
+    a: &[f64],
+    b: &[f64],
+    negate: bool,
+) {
+    add_products_tiles(c, ldc, dims, a, b, negate)
+}
+
+#[inline]
+fn add_products_tiles(
+    c: &mut [f64],
+    ldc: usize,
+    (rows, cols, kk): (usize, usize, usize),
+    a: &[f64],
+    b: &[f64],
+    negate: bool,
+) {
+    let s = if negate { -1.0 } else { 1.0 };
+    for (j, bs) in (0..cols).step_by(4).zip(b.chunks_exact(4 * kk)) {
+        let jb = (cols - j).min(4);
+        for (i, as_) in (0..rows).step_by(4).zip(a.chunks_exact(4 * kk)) {
+            let ib = (rows - i).min(4);
+            let mut t = [[0.0f64; 4]; 4];
+            for (q, tq) in t.iter_mut().enumerate().take(jb) {
+                tq[..ib].copy_from_slice(&c[(j + q) * ldc + i..(j + q) * ldc + i + ib]);
+            }
+            for (av, bv) in as_.chunks_exact(4).zip(bs.chunks_exact(4)) {
+                for (tq, &bq) in t.iter_mut().zip(bv) {
+                    let f = s * bq;
+                    for (x, &ar) in tq.iter_mut().zip(av) {
+                        *x += f * ar;
+                    }
+                }
+            }
+            for (q, tq) in t.iter().enumerate().take(jb) {
+                c[(j + q) * ldc + i..(j + q) * ldc + i + ib].copy_from_slice(&tq[..ib]);
+            }
+        }
+    }
+}
+
+/// The Cholesky factor `A = L Lᵀ` of a symmetric positive definite `a` (only its lower triangle is
+/// read), or `None` at a pivot that is not positive. Blocked by panels of [`PANEL`] columns: each
+/// panel is factored column by column as nalgebra's `Cholesky::new` does, and the rest of the lower
+/// triangle is updated a block column at a time by [`add_products`] from a copy of the panel, which
+/// stays in cache: the same operations in the same order as `Cholesky::new`, twice as fast at a
+/// thousand control points.
+fn cholesky_blocked(mut a: DMatrix<f64>) -> Option<Cholesky<f64, nalgebra::Dyn>> {
+    let n = a.nrows();
+    let mut k0 = 0;
+    while k0 < n {
+        let k1 = (k0 + PANEL).min(n);
+        for j in k0..k1 {
+            for k in k0..j {
+                let f = -a[(j, k)];
+                let (mut cj, ck) = a.columns_range_pair_mut(j, k);
+                cj.rows_range_mut(j..).axpy(f, &ck.rows_range(j..), 1.0);
+            }
+            let d = a[(j, j)];
+            if d.is_nan() || d <= 0.0 {
+                return None;
+            }
+            let s = d.sqrt();
+            a[(j, j)] = s;
+            a.view_range_mut(j + 1.., j).unscale_mut(s);
+        }
+        // The trailing lower triangle less P Pᵀ, P the panel below its diagonal block, a block
+        // column at a time (its diagonal block whole: the strict upper part is not read).
+        let data = a.as_mut_slice();
+        let panel = Slivers::pack(&data[k0 * n + k1..], n, n - k1, k1 - k0);
+        for j0 in (k1..n).step_by(PANEL) {
+            let jb = PANEL.min(n - j0);
+            let p = panel.starting_at(j0 - k1);
+            add_products(
+                &mut data[j0 * n + j0..],
+                n,
+                (n - j0, jb, k1 - k0),
+                p,
+                p,
+                true,
+            );
+        }
+        k0 = k1;
+    }
+    Some(Cholesky::pack_dirty(a))
+}
+
 /// Householder QR of the n x 4 drift matrix `P` (rows `[1 x y z]`): the reflectors and `R`.
 fn drift_qr(points: &[[f64; 3]]) -> (Reflectors, nalgebra::Matrix4<f64>) {
     let n = points.len();
@@ -176,7 +345,7 @@ fn drift_qr(points: &[[f64; 3]]) -> (Reflectors, nalgebra::Matrix4<f64>) {
 
 /// Factor `[K P; Pᵀ 0]` on the null space of `Pᵀ` (see the module notes), or `None` when the reduced
 /// matrix is not definite or is badly conditioned (the caller falls back to LU).
-fn null_space_factor(k: &DMatrix<f64>, points: &[[f64; 3]]) -> Option<Factor> {
+fn null_space_factor(points: &[[f64; 3]], kernel: Kernel, nugget: f64) -> Option<Factor> {
     let n = points.len();
     let (q, r) = drift_qr(points);
     let rd: Vec<f64> = (0..4).map(|i| r[(i, i)].abs()).collect();
@@ -184,16 +353,16 @@ fn null_space_factor(k: &DMatrix<f64>, points: &[[f64; 3]]) -> Option<Factor> {
     if rd.iter().any(|&d| d.is_nan() || d <= 1e-12 * rmax) {
         return None;
     }
-    // M = Qᵀ K Q (K symmetric: apply Qᵀ to the columns, transpose, again).
-    let mut m = k.clone();
-    q.apply_qt(&mut m);
-    m.transpose_mut();
-    q.apply_qt(&mut m);
+    let mut m = kernel_matrix(points, kernel, nugget);
+    q.congruence(&mut m);
     let m22 = m.view((4, 4), (n - 4, n - 4));
     let trace: f64 = (0..n - 4).map(|i| m22[(i, i)]).sum();
     let sign = if trace < 0.0 { -1.0 } else { 1.0 };
-    let s = m22 * sign;
-    let chol = Cholesky::new(s)?;
+    let mut s = m22.into_owned();
+    if sign < 0.0 {
+        s.neg_mut();
+    }
+    let chol = cholesky_blocked(s)?;
     let l = chol.l_dirty();
     let d: Vec<f64> = (0..n - 4).map(|i| l[(i, i)] * l[(i, i)]).collect();
     let max = d.iter().cloned().fold(0.0, f64::max);
@@ -269,11 +438,10 @@ impl Kriging {
         check_coplanar(&scaled)?;
         let nugget = nugget / scale.powi(kernel.power());
         let size = n + 4;
-        let m = system_matrix(&scaled, kernel, nugget);
-        let factor = match null_space_factor(&m.view((0, 0), (n, n)).into_owned(), &scaled) {
+        let factor = match null_space_factor(&scaled, kernel, nugget) {
             Some(f) => f,
             None => {
-                let lu = m.lu();
+                let lu = system_matrix(&scaled, kernel, nugget).lu();
                 let u = lu.u();
                 let diag: Vec<f64> = (0..size).map(|i| u[(i, i)].abs()).collect();
                 let max = diag.iter().cloned().fold(0.0, f64::max);
@@ -394,6 +562,43 @@ impl Kriging {
         }
     }
 
+    /// Evaluate a fit at many points (mm): `queries.len() * fit.columns` values, one row per query.
+    /// The weights are applied to the kernel values of a block of queries by [`add_products`]
+    /// (which keeps the result the same on every target): the same sums as
+    /// [`Kriging::eval_into`] in another order, about three times as fast.
+    pub fn eval_many(&self, fit: &Fit, queries: &[[f64; 3]]) -> Vec<f64> {
+        const BLOCK: usize = 64;
+        let (n, m) = (self.len(), fit.columns);
+        // The weights (n x m, row-major) are the m x n column-major B of `add_products`.
+        let weights = Slivers::pack(&fit.b, m, m, n);
+        let mut kern = Slivers {
+            data: vec![0.0; BLOCK * n],
+            kk: n,
+        };
+        let mut prod = vec![0.0; BLOCK * m];
+        let mut out = vec![0.0; queries.len() * m];
+        for (chunk, rows) in queries.chunks(BLOCK).zip(out.chunks_mut(BLOCK * m)) {
+            let q = chunk.len();
+            let xs: Vec<[f64; 3]> = chunk.iter().map(|x| self.to_scaled(x)).collect();
+            // The kernel at four queries (the last repeated to fill a sliver) and every point.
+            for (four, sliver) in xs.chunks(4).zip(kern.data.chunks_exact_mut(4 * n)) {
+                let x: [[f64; 3]; 4] = std::array::from_fn(|r| four[r.min(four.len() - 1)]);
+                for (h, p) in sliver.chunks_exact_mut(4).zip(&self.points) {
+                    kernel_column(&x, p, self.kernel, h);
+                }
+            }
+            prod[..q * m].fill(0.0);
+            add_products(&mut prod, q, (q, m, n), &kern.data, &weights.data, false);
+            for (i, (row, x)) in rows.chunks_exact_mut(m).zip(&xs).enumerate() {
+                let d = [1.0, x[0], x[1], x[2]];
+                for (c, o) in row.iter_mut().enumerate() {
+                    *o = prod[c * q + i] + (0..4).map(|k| d[k] * fit.a[k * m + c]).sum::<f64>();
+                }
+            }
+        }
+        out
+    }
+
     /// Evaluate a fit at `x` (mm).
     pub fn eval(&self, fit: &Fit, x: &[f64; 3]) -> Vec<f64> {
         let mut out = vec![0.0; fit.columns];
@@ -448,7 +653,10 @@ fn check_coplanar(p: &[[f64; 3]]) -> Result<(), KrigingError> {
 /// The posture-independent blend vectors of DESIGN.md: for control points tagged with segments,
 /// `h_s(x) = Σ_{i in s} w_i(x) [x_i; 1]` at each query point, so that a posture with segment
 /// transforms `T_s` places the point at `Σ_s T_s h_s(x)`. Returns `queries.len() * segments` vectors,
-/// query-major. One solve with 4 right-hand sides per segment.
+/// query-major. One solve with 4 right-hand sides per segment but the last: the blends of all
+/// segments sum to the fit of `[x_i; 1]` at every control point, a linear field, which the drift
+/// reproduces exactly (with a nugget too: `b = 0` solves the system), so the last segment's blend
+/// is `[x; 1]` less the others'.
 pub fn segment_blend(
     kriging: &Kriging,
     control: &[[f64; 3]],
@@ -463,25 +671,39 @@ pub fn segment_blend(
             got: control.len().min(segment_of.len()),
         });
     }
-    let cols = 4 * segments;
-    let mut values = vec![0.0; n * cols];
-    for (i, (x, &s)) in control.iter().zip(segment_of).enumerate() {
-        if s >= segments {
-            return Err(KrigingError::ValueShape {
-                expected: segments,
-                got: s + 1,
-            });
-        }
-        let row = &mut values[i * cols + 4 * s..i * cols + 4 * s + 4];
-        row.copy_from_slice(&[x[0], x[1], x[2], 1.0]);
+    if let Some(&s) = segment_of.iter().find(|&&s| s >= segments) {
+        return Err(KrigingError::ValueShape {
+            expected: segments,
+            got: s + 1,
+        });
     }
-    let fit = kriging.fit(&values, cols)?;
-    let mut out = vec![[0.0; 4]; queries.len() * segments];
-    let mut buf = vec![0.0; cols];
+    let fitted = segments.saturating_sub(1);
+    let cols = 4 * fitted;
+    let values = if fitted == 0 {
+        Vec::new()
+    } else {
+        let mut values = vec![0.0; n * cols];
+        for (i, (x, &s)) in control.iter().zip(segment_of).enumerate() {
+            if s < fitted {
+                values[i * cols + 4 * s..i * cols + 4 * s + 4]
+                    .copy_from_slice(&[x[0], x[1], x[2], 1.0]);
+            }
+        }
+        let fit = kriging.fit(&values, cols)?;
+        kriging.eval_many(&fit, queries)
+    };
+    let mut out = Vec::with_capacity(queries.len() * segments);
     for (q, x) in queries.iter().enumerate() {
-        kriging.eval_into(&fit, x, &mut buf);
-        for s in 0..segments {
-            out[q * segments + s].copy_from_slice(&buf[4 * s..4 * s + 4]);
+        let mut last = [x[0], x[1], x[2], 1.0];
+        for s in 0..fitted {
+            let h = &values[(q * fitted + s) * 4..(q * fitted + s) * 4 + 4];
+            out.push([h[0], h[1], h[2], h[3]]);
+            for (l, v) in last.iter_mut().zip(h) {
+                *l -= v;
+            }
+        }
+        if segments > 0 {
+            out.push(last);
         }
     }
     Ok(out)
@@ -539,6 +761,78 @@ mod tests {
         assert!(k.fit(&vals, 3).is_ok());
     }
 
+    /// A symmetric positive definite n x n matrix: the linear kernel's reduced system, negated.
+    fn definite(n: usize) -> DMatrix<f64> {
+        let pts = cloud(n + 4, 23);
+        let (q, _) = drift_qr(&pts);
+        let mut m = kernel_matrix(&pts, Kernel::Linear, 0.0);
+        q.congruence(&mut m);
+        -m.view((4, 4), (n, n)).into_owned()
+    }
+
+    #[test]
+    fn blocked_cholesky_equals_nalgebras() {
+        // Sizes within one panel, at its edge, and over several (the last one partial).
+        for n in [1, 5, PANEL - 1, PANEL, PANEL + 1, 2 * PANEL + 7, 300] {
+            let a = definite(n);
+            let ours = cholesky_blocked(a.clone()).expect("definite").l();
+            let theirs = Cholesky::new(a.clone()).expect("definite").l();
+            let scale = theirs.amax();
+            assert!((&ours - &theirs).amax() <= 1e-12 * scale, "n = {n}");
+            assert!((&ours * ours.transpose() - &a).amax() <= 1e-12 * a.amax());
+        }
+        // A pivot that is not positive, in the second panel, is refused.
+        let mut a = definite(100);
+        a[(80, 80)] = -1.0;
+        assert!(cholesky_blocked(a).is_none());
+        let mut a = definite(100);
+        a[(90, 90)] = f64::NAN;
+        assert!(cholesky_blocked(a).is_none());
+    }
+
+    #[test]
+    fn congruence_equals_applying_the_reflectors_on_both_sides() {
+        let pts = cloud(70, 9);
+        let (q, _) = drift_qr(&pts);
+        let k = kernel_matrix(&pts, Kernel::Cubic, 0.5);
+        let mut ours = k.clone();
+        q.congruence(&mut ours);
+        // Qᵀ K Q = (Qᵀ (Qᵀ K)ᵀ)ᵀ, the reflectors applied to columns.
+        let mut theirs = k.clone();
+        q.apply_qt(&mut theirs);
+        theirs.transpose_mut();
+        q.apply_qt(&mut theirs);
+        assert!((&ours - &theirs).amax() <= 1e-12 * k.amax());
+        assert_eq!(ours, ours.transpose(), "exactly symmetric");
+    }
+
+    #[test]
+    fn eval_many_equals_eval_point_by_point() {
+        let pts = cloud(120, 31);
+        let vals: Vec<f64> = (0..120 * 5)
+            .map(|i| ((i * 13) % 29) as f64 - 14.0)
+            .collect();
+        // More queries than one block, so a partial block follows a full one.
+        let queries = cloud(300, 8);
+        for kernel in [Kernel::Linear, Kernel::Cubic] {
+            let k = Kriging::new(&pts, kernel, 0.0).expect("factors");
+            let fit = k.fit(&vals, 5).expect("fit");
+            let many = k.eval_many(&fit, &queries);
+            assert_eq!(many.len(), 300 * 5);
+            for (x, row) in queries.iter().zip(many.chunks_exact(5)) {
+                let one = k.eval(&fit, x);
+                for (a, b) in row.iter().zip(&one) {
+                    assert!(
+                        (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                        "{kernel:?}: {a} vs {b}"
+                    );
+                }
+            }
+        }
+        let k = Kriging::new(&pts, Kernel::Linear, 0.0).expect("factors");
+        assert!(k.eval_many(&k.fit(&vals, 5).expect("fit"), &[]).is_empty());
+    }
+
     #[test]
     fn reproduces_control_values_and_linear_fields() {
         let pts = cloud(40, 7);
@@ -583,6 +877,48 @@ mod tests {
                 assert!((own[c] - p[c]).abs() < 1e-8 && other[c].abs() < 1e-8);
             }
             assert!((own[3] - 1.0).abs() < 1e-10 && other[3].abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn the_last_segments_blend_equals_its_own_fit() {
+        // segment_blend fits every segment but the last and takes the last as [x; 1] less the
+        // others: compare with all segments fitted and evaluated point by point.
+        let pts = cloud(90, 17);
+        let seg: Vec<usize> = pts.iter().map(|p| (p[0] / 34.0) as usize).collect();
+        let queries = cloud(40, 4);
+        for (kernel, nugget) in [
+            (Kernel::Linear, 0.0),
+            (Kernel::Cubic, 0.0),
+            (Kernel::Linear, 2.0),
+        ] {
+            let k = Kriging::new(&pts, kernel, nugget).expect("factors");
+            let h = segment_blend(&k, &pts, &seg, 3, &queries).expect("blends");
+            let mut values = vec![0.0; 90 * 12];
+            for (i, (x, &s)) in pts.iter().zip(&seg).enumerate() {
+                values[i * 12 + 4 * s..i * 12 + 4 * s + 4]
+                    .copy_from_slice(&[x[0], x[1], x[2], 1.0]);
+            }
+            let fit = k.fit(&values, 12).expect("fit");
+            let mut all = vec![0.0; 12];
+            for (q, x) in queries.iter().enumerate() {
+                k.eval_into(&fit, x, &mut all);
+                for s in 0..3 {
+                    for c in 0..4 {
+                        let (ours, full) = (h[3 * q + s][c], all[4 * s + c]);
+                        assert!(
+                            (ours - full).abs() < 1e-9 * (1.0 + full.abs()),
+                            "{kernel:?} nugget {nugget}, segment {s}: {ours} vs {full}"
+                        );
+                    }
+                }
+            }
+        }
+        // One segment: every blend is the point itself.
+        let k = Kriging::new(&pts, Kernel::Linear, 0.0).expect("factors");
+        let h = segment_blend(&k, &pts, &vec![0; 90], 1, &queries).expect("blends");
+        for (x, h) in queries.iter().zip(&h) {
+            assert_eq!(*h, [x[0], x[1], x[2], 1.0]);
         }
     }
 

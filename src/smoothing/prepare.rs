@@ -112,17 +112,22 @@ pub fn home_segments(positions: &[[f64; 3]], bone_segment: &[Option<u32>]) -> Ve
     }
     let bone_points: Vec<[f64; 3]> = bones.iter().map(|&i| positions[i]).collect();
     let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&bone_points);
-    (0..positions.len())
-        .map(|i| {
-            bone_segment.get(i).copied().flatten().unwrap_or_else(|| {
-                let nn = tree.nearest_one::<SquaredEuclidean>(&positions[i]);
-                bones
-                    .get(nn.item as usize)
-                    .and_then(|&b| bone_segment[b])
-                    .unwrap_or(0)
-            })
+    let home = |i: usize| {
+        bone_segment.get(i).copied().flatten().unwrap_or_else(|| {
+            let nn = tree.nearest_one::<SquaredEuclidean>(&positions[i]);
+            bones
+                .get(nn.item as usize)
+                .and_then(|&b| bone_segment[b])
+                .unwrap_or(0)
         })
-        .collect()
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        (0..positions.len()).into_par_iter().map(home).collect()
+    }
+    #[cfg(target_arch = "wasm32")]
+    (0..positions.len()).map(home).collect()
 }
 
 /// The table that moves every node rigidly with its home segment (no smoothing): what a model
@@ -296,12 +301,16 @@ fn prepare_homed(
     // one bone, cut from the tissue of the other): as control points they would pin the soft node
     // on the other side to their motion.
     let slit: Vec<bool> = {
-        let soft: std::collections::HashSet<[u64; 3]> = (0..n)
+        let mut soft: Vec<[u64; 3]> = (0..n)
             .filter(|&i| bone_segment[i].is_none())
             .map(|i| positions[i].map(f64::to_bits))
             .collect();
+        soft.sort_unstable();
         (0..n)
-            .map(|i| bone_segment[i].is_some() && soft.contains(&positions[i].map(f64::to_bits)))
+            .map(|i| {
+                bone_segment[i].is_some()
+                    && soft.binary_search(&positions[i].map(f64::to_bits)).is_ok()
+            })
             .collect()
     };
     let ctx = RegionContext {
