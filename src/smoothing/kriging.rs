@@ -232,18 +232,6 @@ impl Slivers {
 fn add_products(
     c: &mut [f64],
     ldc: usize,
-    dims: (usize, usize, usize),
-    a: &[f64],
-    b: &[f64],
-    negate: bool,
-) {
-    add_products_tiles(c, ldc, dims, a, b, negate)
-}
-
-#[inline]
-fn add_products_tiles(
-    c: &mut [f64],
-    ldc: usize,
     (rows, cols, kk): (usize, usize, usize),
     a: &[f64],
     b: &[f64],
@@ -277,8 +265,8 @@ fn add_products_tiles(
 /// read), or `None` at a pivot that is not positive. Blocked by panels of [`PANEL`] columns: each
 /// panel is factored column by column as nalgebra's `Cholesky::new` does, and the rest of the lower
 /// triangle is updated a block column at a time by [`add_products`] from a copy of the panel, which
-/// stays in cache: the same operations in the same order as `Cholesky::new`, twice as fast at a
-/// thousand control points.
+/// stays in cache: the same operations in the same order as `Cholesky::new`, so the same factor bit
+/// for bit, twice as fast at a thousand control points.
 fn cholesky_blocked(mut a: DMatrix<f64>) -> Option<Cholesky<f64, nalgebra::Dyn>> {
     let n = a.nrows();
     let mut k0 = 0;
@@ -777,8 +765,8 @@ mod tests {
             let a = definite(n);
             let ours = cholesky_blocked(a.clone()).expect("definite").l();
             let theirs = Cholesky::new(a.clone()).expect("definite").l();
-            let scale = theirs.amax();
-            assert!((&ours - &theirs).amax() <= 1e-12 * scale, "n = {n}");
+            // The same operations in the same order: the same bits.
+            assert_eq!(ours, theirs, "n = {n}");
             assert!((&ours * ours.transpose() - &a).amax() <= 1e-12 * a.amax());
         }
         // A pivot that is not positive, in the second panel, is refused.
