@@ -153,19 +153,14 @@ enum Factor {
     Lu(LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
 }
 
-/// The dual kriging matrix `[K + λI, P; Pᵀ, 0]` of scaled points.
+/// The dual kriging matrix `[K + λI, P; Pᵀ, 0]` of scaled points (the LU fallback's).
 fn system_matrix(scaled: &[[f64; 3]], kernel: Kernel, nugget: f64) -> DMatrix<f64> {
     let n = scaled.len();
     let mut m = DMatrix::<f64>::zeros(n + 4, n + 4);
-    for i in 0..n {
-        for j in i..n {
-            let k = kernel.eval(dist(&scaled[i], &scaled[j]));
-            m[(i, j)] = k;
-            m[(j, i)] = k;
-        }
-        m[(i, i)] += nugget;
-        let p = [1.0, scaled[i][0], scaled[i][1], scaled[i][2]];
-        for (c, v) in p.into_iter().enumerate() {
+    m.view_mut((0, 0), (n, n))
+        .copy_from(&kernel_matrix(scaled, kernel, nugget));
+    for (i, x) in scaled.iter().enumerate() {
+        for (c, v) in [1.0, x[0], x[1], x[2]].into_iter().enumerate() {
             m[(i, n + c)] = v;
             m[(n + c, i)] = v;
         }
@@ -559,24 +554,22 @@ impl Kriging {
         let (n, m) = (self.len(), fit.columns);
         // The weights (n x m, row-major) are the m x n column-major B of `add_products`.
         let weights = Slivers::pack(&fit.b, m, m, n);
-        let mut kern = Slivers {
-            data: vec![0.0; BLOCK * n],
-            kk: n,
-        };
+        // The kernel values of a block, packed as `Slivers` of four queries.
+        let mut kern = vec![0.0; BLOCK * n];
         let mut prod = vec![0.0; BLOCK * m];
         let mut out = vec![0.0; queries.len() * m];
         for (chunk, rows) in queries.chunks(BLOCK).zip(out.chunks_mut(BLOCK * m)) {
             let q = chunk.len();
             let xs: Vec<[f64; 3]> = chunk.iter().map(|x| self.to_scaled(x)).collect();
             // The kernel at four queries (the last repeated to fill a sliver) and every point.
-            for (four, sliver) in xs.chunks(4).zip(kern.data.chunks_exact_mut(4 * n)) {
+            for (four, sliver) in xs.chunks(4).zip(kern.chunks_exact_mut(4 * n)) {
                 let x: [[f64; 3]; 4] = std::array::from_fn(|r| four[r.min(four.len() - 1)]);
                 for (h, p) in sliver.chunks_exact_mut(4).zip(&self.points) {
                     kernel_column(&x, p, self.kernel, h);
                 }
             }
             prod[..q * m].fill(0.0);
-            add_products(&mut prod, q, (q, m, n), &kern.data, &weights.data, false);
+            add_products(&mut prod, q, (q, m, n), &kern, &weights.data, false);
             for (i, (row, x)) in rows.chunks_exact_mut(m).zip(&xs).enumerate() {
                 let d = [1.0, x[0], x[1], x[2]];
                 for (c, o) in row.iter_mut().enumerate() {
@@ -667,7 +660,8 @@ pub fn segment_blend(
     }
     let fitted = segments.saturating_sub(1);
     let cols = 4 * fitted;
-    let values = if fitted == 0 {
+    // The fitted segments' blends, `fitted` vectors of 4 per query.
+    let blends = if fitted == 0 {
         Vec::new()
     } else {
         let mut values = vec![0.0; n * cols];
@@ -684,7 +678,7 @@ pub fn segment_blend(
     for (q, x) in queries.iter().enumerate() {
         let mut last = [x[0], x[1], x[2], 1.0];
         for s in 0..fitted {
-            let h = &values[(q * fitted + s) * 4..(q * fitted + s) * 4 + 4];
+            let h = &blends[(q * fitted + s) * 4..(q * fitted + s) * 4 + 4];
             out.push([h[0], h[1], h[2], h[3]]);
             for (l, v) in last.iter_mut().zip(h) {
                 *l -= v;
