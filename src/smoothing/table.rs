@@ -67,9 +67,26 @@ impl BlendTable {
     ) -> Result<(), PoseError> {
         self.pose_checks(transforms)?;
         out.resize(self.node_count(), [0.0; 3]);
-        for (o, w) in out.iter_mut().zip(self.offsets.windows(2)) {
-            *o = self.row(w, transforms);
+        // Every node on its own, so the positions do not depend on how the nodes are split.
+        let chunk = |first: usize, nodes: &mut [[f64; 3]]| {
+            for (i, o) in nodes.iter_mut().enumerate() {
+                if let Some(w) = self.offsets.get(first + i..first + i + 2) {
+                    *o = self.row(w, transforms);
+                }
+            }
+        };
+        const CHUNK: usize = 8192;
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            use rayon::prelude::*;
+            out.par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(k, nodes)| chunk(k * CHUNK, nodes));
         }
+        #[cfg(target_arch = "wasm32")]
+        out.chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(k, nodes)| chunk(k * CHUNK, nodes));
         Ok(())
     }
 
