@@ -12,7 +12,7 @@ use repose::anatomy::Binding;
 use repose::kinematics::{Catalog, Posture};
 use repose::model::{ElementKind, PartKind};
 use repose::quality::element_quality;
-use repose::smoothing::{refine_positions, steps_for, Blend, Positioner, PrepareOptions};
+use repose::smoothing::{steps_for, Blend, Positioner, PrepareOptions};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -42,10 +42,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let options = PrepareOptions::default();
     let p = Positioner::prepare(&catalog, &model, &binding, &options)?;
     let steps = stepped.map_or(1, |d| steps_for(&posture, d));
-    let mut pos = p.pose_stepped(&posture, blend, steps, &options)?;
+    let pos = if untangle {
+        // As `repose pose --untangle`: the best of the tries in more steps if the first fails.
+        let r = p.pose_refined(
+            &model,
+            &posture,
+            blend,
+            stepped.unwrap_or(f64::INFINITY),
+            &options,
+            0.2,
+        )?;
+        println!(
+            "refined in {} steps ({} tries): {:?}",
+            r.steps, r.tries, r.refine
+        );
+        r.positions
+    } else {
+        p.pose_stepped(&posture, blend, steps, &options)?
+    };
     if untangle {
-        let r = refine_positions(&model, &p.bone, &p.prepared.region_of, &mut pos, 0.2);
-        println!("refined: {r:?}");
         let contacts = repose::io::keyword::contact_sides(&model);
         for q in repose::quality::penetrations(&model, &contacts, &pos, 2e-3) {
             if q.nodes > 0 {

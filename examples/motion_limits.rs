@@ -8,9 +8,13 @@
 //! passes and the first that fails, the limit is then bisected to `--resolution` degrees (each
 //! angle posed as `repose pose --set MOTION=ANGLE` would pose it; 0: no bisection). Prints Markdown.
 //!
+//! A refined angle is what the command gives: when the refinement of the first try leaves a hex
+//! bad, the tries in more steps (`Positioner::pose_refined`) are made too, the best kept.
+//!
 //! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--resolution 1]
-//!  [--only MOTION] [--feed]` (`--feed`: each step of the walk starts from the untangled positions
-//! of the step before; the bisection does not feed)
+//!  [--only MOTION[+|-]]... [--feed]` (`--only`: that motion, or only its positive or negative
+//! direction, repeatable; `--feed`: each step of the walk starts from the untangled positions of
+//! the step before; the bisection does not feed)
 
 use std::collections::{BTreeSet, HashMap};
 
@@ -57,14 +61,15 @@ fn judge(model: &FeModel, index: &HashMap<u64, usize>, x: &[[f64; 3]]) -> (usize
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let path = args.next().ok_or(
-        "usage: motion_limits BODY.glb [--step DEG] [--resolution DEG] [--only MOTION] [--feed]",
+        "usage: motion_limits BODY.glb [--step DEG] [--resolution DEG] [--only MOTION[+|-]]... [--feed]",
     )?;
-    let (mut step, mut resolution, mut only, mut feed) = (10.0_f64, 1.0_f64, None::<String>, false);
+    let (mut step, mut resolution, mut only, mut feed) =
+        (10.0_f64, 1.0_f64, Vec::<String>::new(), false);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--step" => step = args.next().ok_or("--step DEG")?.parse()?,
             "--resolution" => resolution = args.next().ok_or("--resolution DEG")?.parse()?,
-            "--only" => only = Some(args.next().ok_or("--only MOTION")?),
+            "--only" => only.push(args.next().ok_or("--only MOTION")?),
             "--feed" => feed = true,
             other => return Err(format!("unknown argument {other}").into()),
         }
@@ -157,15 +162,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| motion | direction | normal range end | plain | rotation-aware | stepped | refined | deepest contact penetration there, mm | refined fails at | worst hex there | closest bone approach there, mm (at rest) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (_, m) in catalog.motions().filter(|(_, m)| m.coupled.is_none()) {
-        if only.as_deref().is_some_and(|o| o != m.id) {
-            continue;
-        }
         let Some(range) = m.range_deg else { continue };
         for (sign, end, name) in [
             (1.0, range.positive, &m.positive),
             (-1.0, range.negative, &m.negative),
         ] {
-            if end <= 0.0 {
+            let suffix = if sign > 0.0 { "+" } else { "-" };
+            let chosen = only.is_empty()
+                || only
+                    .iter()
+                    .any(|o| *o == m.id || *o == format!("{}{suffix}", m.id));
+            if end <= 0.0 || !chosen {
                 continue;
             }
             let posture = |a: f64| Posture::new().with(&m.id, a);
@@ -240,14 +247,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let aware = grid(&aware_at)?.0;
             // Stepped, and stepped and refined: one walk in steps (refining a copy at every angle).
             let stepped = |refine: bool| {
+                // As `repose pose --stepped STEP [--untangle]`: refined, the best of the tries
+                // in more steps when the first leaves hexes bad.
                 let at = |a: f64| -> Posed {
                     let q = posture(a);
-                    let mut x =
-                        p.pose_stepped(&q, Blend::Kriging, steps_for(&q, step), &options)?;
                     if refine {
-                        refine_positions(&model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+                        let r = p.pose_refined(&model, &q, Blend::Kriging, step, &options, 0.2)?;
+                        return Ok(r.positions);
                     }
-                    Ok(x)
+                    Ok(p.pose_stepped(&q, Blend::Kriging, steps_for(&q, step), &options)?)
                 };
                 limit(
                     &mut |each| {
@@ -270,6 +278,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                                 );
                                 if feed {
                                     x.clone_from(&y);
+                                } else if !ok(judge(&model, &index, &y)) {
+                                    // A first try that fails: the tries in more steps, as the
+                                    // command makes them.
+                                    match at(angle(k)) {
+                                        Ok(z) => y = z,
+                                        Err(e) => {
+                                            eprintln!("{}: {e}", m.id);
+                                            return false;
+                                        }
+                                    }
                                 }
                                 each(k, &mut y)
                             },

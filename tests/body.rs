@@ -1571,6 +1571,41 @@ mod on_the_reference_body {
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
+    /// Shoulder abduction 75.5 deg: reached in 8 steps of at most 10 deg and refined, 5 hexes stay
+    /// below a scaled Jacobian of 0.2 (measured; 75.625 deg in 8 steps and 70 deg in 7 leave none:
+    /// near a limit the stepped kriging is sensitive to the step count). `pose_refined` then
+    /// reaches the posture again in 9 steps, which the refinement leaves clean, and keeps that
+    /// try: its positions are those of the 9-step pose refined, bit for bit.
+    #[test]
+    fn a_refined_pose_tries_one_step_more_when_the_first_try_leaves_bad_hexes() {
+        let b = standard();
+        let p = positioner();
+        let options = PrepareOptions::default();
+        let posture = Posture::new().with("shoulder_r.abduction", 75.5);
+        let refined_in = |steps: usize| {
+            let mut x = p
+                .pose_stepped(&posture, Blend::Kriging, steps, &options)
+                .expect("poses");
+            let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
+            (x, q.untangle)
+        };
+        let (_, first) = refined_in(8);
+        assert!(first.below_after > 0, "{first:?}");
+        let r = p
+            .pose_refined(&b.model, &posture, Blend::Kriging, 10.0, &options, 0.2)
+            .expect("poses");
+        assert_eq!(
+            (r.steps, r.tries, r.badness()),
+            (9, 2, (0, 0)),
+            "{:?}",
+            r.refine
+        );
+        let (nine, _) = refined_in(9);
+        assert!(r.positions == nine, "not the 9-step try");
+        let worst = worst_hex(&b.model, &r.positions);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+    }
+
     /// Elbow flexion 115 deg, stepped and refined: the untangling's moves of the bad hexes' own
     /// nodes leave one skin-layer hex of the elbow pit at a scaled Jacobian of 0.15 (measured);
     /// polishing the nodes around it worst first makes room for it, and every hex ends at 0.2 or

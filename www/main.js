@@ -936,7 +936,7 @@ async function refine(maxStep = 10) {
     state.handle.adopt_positions(r.positions);
     state.refined = fragment;
     const s = r.summary;
-    const text = `Refined in ${s.steps} step${s.steps === 1 ? '' : 's'}, ${(r.ms / 1000).toFixed(1)} s: inverted hexes ${s.inverted_before} → ${s.inverted_after}, below 0.2 ${s.below_before} → ${s.below_after} (${s.relaxed ? 'tissue relaxed first, ' : ''}${s.moved} soft-tissue nodes moved${s.pushed_out ? `, ${s.pushed_out} out of the bones they slide on` : ''}). Exports carry it until the next change.`;
+    const text = `Refined in ${s.steps} step${s.steps === 1 ? '' : 's'}${s.tries > 1 ? ` (the best of ${s.tries} tries)` : ''}, ${(r.ms / 1000).toFixed(1)} s: inverted hexes ${s.inverted_before} → ${s.inverted_after}, below 0.2 ${s.below_before} → ${s.below_after} (${s.relaxed ? 'tissue relaxed first, ' : ''}${s.moved} soft-tissue nodes moved${s.pushed_out ? `, ${s.pushed_out} out of the bones they slide on` : ''}). Exports carry it until the next change.`;
     $('refine-state').textContent = text;
     setStatus(text);
     invalidate();

@@ -7,8 +7,8 @@ use anyhow::{bail, Context, Result};
 use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
 use repose::smoothing::{
-    bone_segments, drifting, joint_pairs, merge, refine_positions, steps_for, tolerance, Blend,
-    Positioner, PrepareOptions,
+    bone_segments, drifting, joint_pairs, merge, steps_for, tolerance, Blend, Positioner,
+    PrepareOptions,
 };
 
 use super::load;
@@ -276,13 +276,22 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         let options = args.smoothing.options()?;
         let max_step = args.steps.max_step()?;
         let positioner = positioner_of(&cat, &loaded, &binding, &model_path, &options)?;
-        let steps = max_step.map_or(1, |d| steps_for(&posture, d));
-        if args.steps.untangle {
-            untangle_with = Some((
-                positioner.bone.clone(),
-                positioner.prepared.region_of.clone(),
-            ));
-        }
+        let mut steps = max_step.map_or(1, |d| steps_for(&posture, d));
+        let positions = if args.steps.untangle {
+            let r = positioner.pose_refined(
+                &loaded.model,
+                &posture,
+                blend,
+                max_step.unwrap_or(f64::INFINITY),
+                &options,
+                UNTANGLE_TARGET,
+            )?;
+            untangle_with = Some((r.refine, r.tries, steps));
+            steps = r.steps;
+            r.positions
+        } else {
+            positioner.pose_stepped(&posture, blend, steps, &options)?
+        };
         let smoothed: usize = positioner
             .prepared
             .regions
@@ -296,7 +305,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             .filter(|r| !r.nodes.is_empty())
             .count();
         (
-            positioner.pose_stepped(&posture, blend, steps, &options)?,
+            positions,
             format!(
                 "(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging{}{})",
                 if args.rotation_aware { ", rotation-aware" } else { "" },
@@ -306,13 +315,13 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         )
     };
     let mut after = after;
-    if let Some((bone, region_of)) = &untangle_with {
-        let q = refine_positions(&loaded.model, bone, region_of, &mut after, UNTANGLE_TARGET);
+    if let Some((q, tries, first)) = &untangle_with {
         let r = &q.untangle;
         println!(
-            "untangled{}: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}",
+            "untangled{}: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}{}",
             if q.relaxed { " (the tissue around the bad hexes relaxed first)" } else { "" },
-            q.pushed_out, r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after
+            q.pushed_out, r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after,
+            if *tries > 1 { format!(" (the best of {tries} tries in {first} to {} steps)", first + tries - 1) } else { String::new() }
         );
     }
     let declared: Vec<(u64, u64)> = repose::io::keyword::joint_node_pairs(&loaded.model)

@@ -7,7 +7,7 @@ use clap::Args;
 use repose::kinematics::{apply_rigid, Posture, Skeleton};
 use repose::model::Topology;
 use repose::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
-use repose::smoothing::{refine_positions, steps_for, Blend, Positioner};
+use repose::smoothing::{steps_for, Blend, Positioner};
 use repose::FeModel;
 
 /// `repose quality MODEL [--json | --csv FILE]`: mesh quality and explicit time step.
@@ -193,18 +193,20 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
         };
         let untangle = args.steps.untangle;
         Box::new(move |p| {
-            let steps = max_step.map_or(1, |d| steps_for(p, d));
-            let mut x = positioner.pose_stepped(p, blend, steps, &options)?;
             if untangle {
-                refine_positions(
-                    model,
-                    &positioner.bone,
-                    &positioner.prepared.region_of,
-                    &mut x,
-                    super::pose::UNTANGLE_TARGET,
-                );
+                return Ok(positioner
+                    .pose_refined(
+                        model,
+                        p,
+                        blend,
+                        max_step.unwrap_or(f64::INFINITY),
+                        &options,
+                        super::pose::UNTANGLE_TARGET,
+                    )?
+                    .positions);
             }
-            Ok(x)
+            let steps = max_step.map_or(1, |d| steps_for(p, d));
+            Ok(positioner.pose_stepped(p, blend, steps, &options)?)
         })
     };
     // Table I's figures over the elements the motion deforms: those whose shape (an edge or

@@ -9,6 +9,7 @@ use super::prepare::{
 };
 use super::rotational::{pose_rotation_aware, RegionFrame};
 use super::table::{Affine, PoseError};
+use super::untangle::{refine_positions, RefineReport};
 use crate::anatomy::{AnatomyError, Binding, SegmentNodes};
 use crate::kinematics::{
     Catalog, ModelSkeletonError, PointSpec, Pose, Posture, PostureError, Skeleton,
@@ -384,6 +385,56 @@ impl Positioner {
         Ok(x)
     }
 
+    /// The posture reached in [`steps_for`]`(posture, max_step_deg)` steps, then refined
+    /// ([`refine_positions`] aiming at `target`): what `repose pose --stepped DEG --untangle` and
+    /// the page's "Refine for export" give. Stepped kriging is sensitive to the step count near a
+    /// motion's limit: shoulder abduction 75.5 deg in 8 steps leaves 5 hexes below 0.2 after the
+    /// refinement, in 9 none (measured). So when the first try leaves a hex inverted or below
+    /// `target`, the posture is reached again in one step more, up to [`REFINE_RETRIES`] times,
+    /// and the best try kept (fewest inverted hexes, then fewest below `target`; the earlier on a
+    /// tie). A try that leaves none ends the search, so a posture the first try refines cleanly
+    /// costs no more than before.
+    pub fn pose_refined(
+        &self,
+        model: &FeModel,
+        posture: &Posture,
+        blend: Blend,
+        max_step_deg: f64,
+        options: &PrepareOptions,
+        target: f64,
+    ) -> Result<RefinedPose, PositionerError> {
+        let attempt = |steps: usize| -> Result<RefinedPose, PositionerError> {
+            let mut positions = self.pose_stepped(posture, blend, steps, options)?;
+            let refine = refine_positions(
+                model,
+                &self.bone,
+                &self.prepared.region_of,
+                &mut positions,
+                target,
+            );
+            Ok(RefinedPose {
+                positions,
+                steps,
+                tries: 1,
+                refine,
+            })
+        };
+        let first = steps_for(posture, max_step_deg);
+        let mut best = attempt(first)?;
+        for steps in first + 1..=first + REFINE_RETRIES {
+            if best.badness() == (0, 0) {
+                break;
+            }
+            let next = attempt(steps)?;
+            let tries = best.tries + 1;
+            if next.badness() < best.badness() {
+                best = next;
+            }
+            best.tries = tries;
+        }
+        Ok(best)
+    }
+
     /// Node positions for segment transforms already computed (see [`affines`]), into `out`.
     pub fn pose_transforms_into(
         &self,
@@ -403,6 +454,28 @@ impl Positioner {
                 Ok(())
             }
         }
+    }
+}
+
+/// How many times [`Positioner::pose_refined`] reaches a posture again, one step more each time,
+/// when its refinement leaves hexes inverted or below the target.
+pub const REFINE_RETRIES: usize = 3;
+
+/// What [`Positioner::pose_refined`] gives: the positions of the best try, its step count, the
+/// tries made and what the refinement of the best try did.
+#[derive(Clone, Debug)]
+pub struct RefinedPose {
+    pub positions: Vec<[f64; 3]>,
+    pub steps: usize,
+    pub tries: usize,
+    pub refine: RefineReport,
+}
+
+impl RefinedPose {
+    /// Inverted hexes and hexes below the target that the refinement left.
+    pub fn badness(&self) -> (usize, usize) {
+        let r = &self.refine.untangle;
+        (r.inverted_after, r.below_after)
     }
 }
 

@@ -18,8 +18,8 @@ use crate::kinematics::{
 use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
 use crate::smoothing::{
-    affines, all_runs, bone_segments, home_segments, refine_positions, rigid_table, steps_for,
-    union_runs, Affine, Blend, BlendTable, Positioner, PrepareOptions, SegmentRows,
+    affines, all_runs, bone_segments, home_segments, rigid_table, union_runs, Affine, Blend,
+    BlendTable, Positioner, PrepareOptions, SegmentRows,
 };
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
@@ -225,20 +225,21 @@ pub fn refine_model(
     } else {
         Blend::Kriging
     };
-    let steps = steps_for(&posture, max_step_deg);
-    let mut x = p
-        .pose_stepped(&posture, blend, steps, &options)
+    let refined = p
+        .pose_refined(
+            &model,
+            &posture,
+            blend,
+            max_step_deg,
+            &options,
+            REFINE_TARGET,
+        )
         .map_err(|e| e.to_string())?;
-    let q = refine_positions(
-        &model,
-        &p.bone,
-        &p.prepared.region_of,
-        &mut x,
-        REFINE_TARGET,
-    );
+    let (x, q) = (refined.positions, refined.refine);
     let r = &q.untangle;
     let summary = json!({
-        "steps": steps,
+        "steps": refined.steps,
+        "tries": refined.tries,
         "pushed_out": q.pushed_out,
         "relaxed": q.relaxed,
         "moved": r.moved,
