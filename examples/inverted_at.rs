@@ -12,7 +12,7 @@ use repose::anatomy::Binding;
 use repose::kinematics::{Catalog, Posture};
 use repose::model::{ElementKind, PartKind};
 use repose::quality::element_quality;
-use repose::smoothing::{steps_for, Blend, Positioner, PrepareOptions};
+use repose::smoothing::{steps_for, Blend, Positioner, PrepareOptions, Refine};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -48,9 +48,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &model,
             &posture,
             blend,
-            stepped.unwrap_or(f64::INFINITY),
             &options,
-            0.2,
+            &Refine::stepped(stepped.unwrap_or(f64::INFINITY)),
         )?;
         println!(
             "refined in {} steps ({} tries): {:?}",

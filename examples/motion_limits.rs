@@ -23,7 +23,7 @@ use repose::anatomy::Binding;
 use repose::kinematics::{Catalog, Posture};
 use repose::model::{ElementKind, FeModel, PartKind};
 use repose::quality::element_quality;
-use repose::smoothing::{refine_positions, steps_for, Blend, Positioner, PrepareOptions};
+use repose::smoothing::{refine_positions, steps_for, Blend, Positioner, PrepareOptions, Refine};
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 /// The positions of a pose.
@@ -252,7 +252,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let at = |a: f64| -> Posed {
                     let q = posture(a);
                     if refine {
-                        let r = p.pose_refined(&model, &q, Blend::Kriging, step, &options, 0.2)?;
+                        let r = p.pose_refined(
+                            &model,
+                            &q,
+                            Blend::Kriging,
+                            &options,
+                            &Refine::stepped(step),
+                        )?;
                         return Ok(r.positions);
                     }
                     Ok(p.pose_stepped(&q, Blend::Kriging, steps_for(&q, step), &options)?)

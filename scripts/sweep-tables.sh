@@ -3,7 +3,9 @@
 # Table I and the ranges the positioner issue asks for). For every sweep: one table comparing the
 # modes (plain kriging, rotation-aware blend, stepped, stepped + untangled: inverted hexes / min
 # scaled Jacobian over the elements the motion deforms), then the full Table I of plain kriging and of
-# the stepped + untangled pose. Prints Markdown. Run after scripts/fetch-anny.sh; builds and caches
+# the stepped + untangled pose, one try (`--tries 1`: the tries in more steps that `--untangle`
+# makes by default where hexes stay bad would multiply the cost past each motion's limit, and
+# examples/motion_limits measures them). Prints Markdown. Run after scripts/fetch-anny.sh; builds and caches
 # the body on first use. Takes a while: the stepped modes solve the region again at every step.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,8 +13,8 @@ cargo build --release --quiet
 bin=target/release/repose
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-modes=("" "--rotation-aware" "--stepped 10" "--stepped 10 --untangle")
-names=("plain" "rotation-aware" "stepped 10 deg" "stepped 10 deg + untangled")
+modes=("" "--rotation-aware" "--stepped 10" "--stepped 10 --untangle --tries 1")
+names=("plain" "rotation-aware" "stepped 10 deg" "stepped 10 deg + untangled, one try")
 full() {
     echo
     echo "\`repose sweep --motion $1 --from $2 --to $3 --step $4 $5\`"
@@ -35,7 +37,7 @@ table() {
     paste "$out/0" "$out/1" "$out/2" "$out/3" |
         awk 'NR > 2 && $1 ~ /^[0-9-]/ { printf "| %s | %s / %s | %s / %s | %s / %s | %s / %s |\n", $1, $7, $8, $15, $16, $23, $24, $31, $32 }'
     full "$motion" "$from" "$to" "$step" "" "$out/0"
-    full "$motion" "$from" "$to" "$step" "--stepped 10 --untangle" "$out/3"
+    full "$motion" "$from" "$to" "$step" "--stepped 10 --untangle --tries 1" "$out/3"
 }
 table knee_r.flexion 0 40 10
 table knee_r.flexion 0 130 10

@@ -1592,7 +1592,13 @@ mod on_the_reference_body {
         let (_, first) = refined_in(8);
         assert!(first.below_after > 0, "{first:?}");
         let r = p
-            .pose_refined(&b.model, &posture, Blend::Kriging, 10.0, &options, 0.2)
+            .pose_refined(
+                &b.model,
+                &posture,
+                Blend::Kriging,
+                &options,
+                &repose::smoothing::Refine::stepped(10.0),
+            )
             .expect("poses");
         assert_eq!(
             (r.steps, r.tries, r.badness()),

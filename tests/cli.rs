@@ -155,9 +155,24 @@ fn bad_input_gives_one_clear_message_and_a_nonzero_exit() {
             "bad.k:3",
         ),
     ];
+    let mut cases = cases;
+    cases.push((
+        vec![
+            "pose".into(),
+            "--set".into(),
+            "knee_r.flexion=30".into(),
+            "--stepped".into(),
+            "10".into(),
+            "--untangle".into(),
+            "--tries".into(),
+            "0".into(),
+            "-o".into(),
+            dir.join("x.k").display().to_string(),
+        ],
+        "--tries 0",
+    ));
     let garbage = dir.join("garbage.glb");
     std::fs::write(&garbage, b"glTF\x02\x00\x00\x00garbage").expect("write");
-    let mut cases = cases;
     cases.push((vec!["info".into(), s(&garbage).into()], "garbage.glb"));
     for (args, expect) in cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -8,7 +8,7 @@ use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
 use repose::smoothing::{
     bone_segments, drifting, joint_pairs, merge, steps_for, tolerance, Blend, Positioner,
-    PrepareOptions,
+    PrepareOptions, Refine,
 };
 
 use super::load;
@@ -154,9 +154,15 @@ pub struct StepArgs {
     /// After posing, move the soft-tissue nodes that lie inside a bone they slide on (a contact's
     /// master side) out onto it, then the soft-tissue nodes of hexes whose scaled Jacobian fell
     /// below 0.2 (bones stay, the skin and those nodes slide in their tangent planes) until none is
-    /// below or no move helps; prints what it did.
+    /// below or no move helps. If hexes stay below, the posture is reached again in one step more
+    /// and refined again, up to --tries tries, and the best kept. Prints what it did.
     #[arg(long)]
     pub untangle: bool,
+    /// With --untangle: the most tries, each in one step more than the one before, while hexes stay
+    /// below 0.2 (near a motion's limit the result is sensitive to the step count). Each try costs
+    /// a stepped pose and a refinement; 1 makes only the first.
+    #[arg(long, value_name = "N", default_value_t = Refine::DEFAULT_TRIES, requires = "untangle")]
+    pub tries: usize,
 }
 
 /// The scaled Jacobian `--untangle` aims for.
@@ -170,6 +176,18 @@ impl StepArgs {
             }
             other => Ok(other),
         }
+    }
+
+    /// The refinement `--untangle` makes (`--stepped`, `--tries`).
+    pub fn refine(&self) -> Result<Refine> {
+        if self.tries == 0 {
+            bail!("--tries 0: at least one try is needed");
+        }
+        Ok(Refine {
+            max_step_deg: self.max_step()?.unwrap_or(f64::INFINITY),
+            target: UNTANGLE_TARGET,
+            tries: self.tries,
+        })
     }
 }
 
@@ -275,17 +293,11 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     } else {
         let options = args.smoothing.options()?;
         let max_step = args.steps.max_step()?;
+        let refine = args.steps.refine()?;
         let positioner = positioner_of(&cat, &loaded, &binding, &model_path, &options)?;
         let mut steps = max_step.map_or(1, |d| steps_for(&posture, d));
         let positions = if args.steps.untangle {
-            let r = positioner.pose_refined(
-                &loaded.model,
-                &posture,
-                blend,
-                max_step.unwrap_or(f64::INFINITY),
-                &options,
-                UNTANGLE_TARGET,
-            )?;
+            let r = positioner.pose_refined(&loaded.model, &posture, blend, &options, &refine)?;
             untangle_with = Some((r.refine, r.tries, steps));
             steps = r.steps;
             r.positions

@@ -191,18 +191,15 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
         } else {
             Blend::Kriging
         };
-        let untangle = args.steps.untangle;
+        let refine = args
+            .steps
+            .untangle
+            .then(|| args.steps.refine())
+            .transpose()?;
         Box::new(move |p| {
-            if untangle {
+            if let Some(refine) = &refine {
                 return Ok(positioner
-                    .pose_refined(
-                        model,
-                        p,
-                        blend,
-                        max_step.unwrap_or(f64::INFINITY),
-                        &options,
-                        super::pose::UNTANGLE_TARGET,
-                    )?
+                    .pose_refined(model, p, blend, &options, refine)?
                     .positions);
             }
             let steps = max_step.map_or(1, |d| steps_for(p, d));

@@ -16,8 +16,7 @@ pub use decimate::voxel_decimate;
 pub use kriging::{segment_blend, Fit, Kernel, Kriging, KrigingError};
 pub use pairs::{drifting, joint_pairs, merge, tolerance, Drift, NodePair};
 pub use positioner::{
-    affines, bone_segments, steps_for, Blend, Positioner, PositionerError, RefinedPose,
-    REFINE_RETRIES,
+    affines, bone_segments, steps_for, Blend, Positioner, PositionerError, Refine, RefinedPose,
 };
 pub use prepare::{
     home_segments, prepare, prepare_with_homes, prepare_with_progress, rigid_table, PrepareError,

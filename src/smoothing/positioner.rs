@@ -385,43 +385,42 @@ impl Positioner {
         Ok(x)
     }
 
-    /// The posture reached in [`steps_for`]`(posture, max_step_deg)` steps, then refined
-    /// ([`refine_positions`] aiming at `target`): what `repose pose --stepped DEG --untangle` and
-    /// the page's "Refine for export" give. Stepped kriging is sensitive to the step count near a
-    /// motion's limit: shoulder abduction 75.5 deg in 8 steps leaves 5 hexes below 0.2 after the
-    /// refinement, in 9 none (measured). So when the first try leaves a hex inverted or below
-    /// `target`, the posture is reached again in one step more, up to [`REFINE_RETRIES`] times,
-    /// and the best try kept (fewest inverted hexes, then fewest below `target`; the earlier on a
-    /// tie). A try that leaves none ends the search, so a posture the first try refines cleanly
-    /// costs no more than before.
+    /// The posture reached in [`steps_for`]`(posture, refine.max_step_deg)` steps, then refined
+    /// ([`refine_positions`] aiming at `refine.target`): what `repose pose --stepped DEG
+    /// --untangle` and the page's "Refine for export" give. Stepped kriging is sensitive to the
+    /// step count near a motion's limit: shoulder abduction 75.5 deg in 8 steps leaves 5 hexes
+    /// below 0.2 after the refinement, in 9 none (measured). So when a try leaves a hex inverted or
+    /// below the target, the posture is reached again in one step more, up to `refine.tries` tries
+    /// in all, and the best kept (fewest inverted hexes, then fewest below the target; the earlier
+    /// on a tie). A try that leaves none ends the search: a posture the first try refines cleanly
+    /// costs one try, one beyond the limit `refine.tries` of them.
     pub fn pose_refined(
         &self,
         model: &FeModel,
         posture: &Posture,
         blend: Blend,
-        max_step_deg: f64,
         options: &PrepareOptions,
-        target: f64,
+        refine: &Refine,
     ) -> Result<RefinedPose, PositionerError> {
         let attempt = |steps: usize| -> Result<RefinedPose, PositionerError> {
             let mut positions = self.pose_stepped(posture, blend, steps, options)?;
-            let refine = refine_positions(
+            let report = refine_positions(
                 model,
                 &self.bone,
                 &self.prepared.region_of,
                 &mut positions,
-                target,
+                refine.target,
             );
             Ok(RefinedPose {
                 positions,
                 steps,
                 tries: 1,
-                refine,
+                refine: report,
             })
         };
-        let first = steps_for(posture, max_step_deg);
+        let first = steps_for(posture, refine.max_step_deg);
         let mut best = attempt(first)?;
-        for steps in first + 1..=first + REFINE_RETRIES {
+        for steps in first + 1..first + refine.tries.max(1) {
             if best.badness() == (0, 0) {
                 break;
             }
@@ -457,9 +456,29 @@ impl Positioner {
     }
 }
 
-/// How many times [`Positioner::pose_refined`] reaches a posture again, one step more each time,
-/// when its refinement leaves hexes inverted or below the target.
-pub const REFINE_RETRIES: usize = 3;
+/// How [`Positioner::pose_refined`] refines: steps of at most `max_step_deg` (infinite: one
+/// step), the scaled Jacobian the untangling aims for, and the most tries, each in one step more
+/// than the one before.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Refine {
+    pub max_step_deg: f64,
+    pub target: f64,
+    pub tries: usize,
+}
+
+impl Refine {
+    /// The tries a refined pose makes by default: the first and three in more steps.
+    pub const DEFAULT_TRIES: usize = 4;
+
+    /// Steps of at most `max_step_deg`, aiming at a scaled Jacobian of 0.2, with the default tries.
+    pub fn stepped(max_step_deg: f64) -> Self {
+        Refine {
+            max_step_deg,
+            target: 0.2,
+            tries: Self::DEFAULT_TRIES,
+        }
+    }
+}
 
 /// What [`Positioner::pose_refined`] gives: the positions of the best try, its step count, the
 /// tries made and what the refinement of the best try did.

@@ -19,7 +19,7 @@ use crate::model::{FeModel, PartKind, Topology};
 use crate::quality::{evaluate, Metric, QualityOptions, QualityReport, Thresholds};
 use crate::smoothing::{
     affines, all_runs, bone_segments, home_segments, rigid_table, union_runs, Affine, Blend,
-    BlendTable, Positioner, PrepareOptions, SegmentRows,
+    BlendTable, Positioner, PrepareOptions, Refine, SegmentRows,
 };
 
 /// One part's outer surface, as the renderer draws it (triangles index the model's nodes).
@@ -230,9 +230,11 @@ pub fn refine_model(
             &model,
             &posture,
             blend,
-            max_step_deg,
             &options,
-            REFINE_TARGET,
+            &Refine {
+                target: REFINE_TARGET,
+                ..Refine::stepped(max_step_deg)
+            },
         )
         .map_err(|e| e.to_string())?;
     let (x, q) = (refined.positions, refined.refine);
