@@ -393,7 +393,7 @@ impl Positioner {
     /// below the target, the posture is reached again in one step more, up to `refine.tries` tries
     /// in all, and the best kept (fewest inverted hexes, then fewest below the target; the earlier
     /// on a tie). A try that leaves none ends the search: a posture the first try refines cleanly
-    /// costs one try, one beyond the limit `refine.tries` of them.
+    /// costs one try, one past the motion's limit all `refine.tries` of them.
     pub fn pose_refined(
         &self,
         model: &FeModel,
