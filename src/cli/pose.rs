@@ -166,7 +166,7 @@ pub struct StepArgs {
 }
 
 /// The scaled Jacobian `--untangle` aims for.
-pub const UNTANGLE_TARGET: f64 = 0.2;
+pub const UNTANGLE_TARGET: f64 = Refine::TARGET;
 
 impl StepArgs {
     pub fn max_step(&self) -> Result<Option<f64>> {

@@ -469,12 +469,14 @@ pub struct Refine {
 impl Refine {
     /// The tries a refined pose makes by default: the first and three in more steps.
     pub const DEFAULT_TRIES: usize = 4;
+    /// The scaled Jacobian the untangling aims for by default (`repose pose --untangle`, the page).
+    pub const TARGET: f64 = 0.2;
 
     /// Steps of at most `max_step_deg`, aiming at a scaled Jacobian of 0.2, with the default tries.
     pub fn stepped(max_step_deg: f64) -> Self {
         Refine {
             max_step_deg,
-            target: 0.2,
+            target: Self::TARGET,
             tries: Self::DEFAULT_TRIES,
         }
     }

@@ -68,13 +68,7 @@ impl BlendTable {
         self.pose_checks(transforms)?;
         out.resize(self.node_count(), [0.0; 3]);
         // Every node on its own, so the positions do not depend on how the nodes are split.
-        let chunk = |first: usize, nodes: &mut [[f64; 3]]| {
-            for (i, o) in nodes.iter_mut().enumerate() {
-                if let Some(w) = self.offsets.get(first + i..first + i + 2) {
-                    *o = self.row(w, transforms);
-                }
-            }
-        };
+        let chunk = |first: usize, nodes: &mut [[f64; 3]]| self.rows_into(first, nodes, transforms);
         const CHUNK: usize = 8192;
         #[cfg(not(target_arch = "wasm32"))]
         {
@@ -124,13 +118,8 @@ impl BlendTable {
             }
         }
         for r in &written {
-            let Some(nodes) = out.get_mut(r.clone()) else {
-                continue;
-            };
-            for (o, i) in nodes.iter_mut().zip(r.clone()) {
-                if let Some(w) = self.offsets.get(i..i + 2) {
-                    *o = self.row(w, transforms);
-                }
+            if let Some(nodes) = out.get_mut(r.clone()) {
+                self.rows_into(r.start, nodes, transforms);
             }
         }
         Ok(union_runs(&written, &[], gap))
@@ -151,6 +140,15 @@ impl BlendTable {
             return Err(PoseError::NonFinite { segment });
         }
         Ok(())
+    }
+
+    /// The positions of the nodes from `first` on, into `nodes` (one per node).
+    fn rows_into(&self, first: usize, nodes: &mut [[f64; 3]], transforms: &[Affine]) {
+        for (i, o) in nodes.iter_mut().enumerate() {
+            if let Some(w) = self.offsets.get(first + i..first + i + 2) {
+                *o = self.row(w, transforms);
+            }
+        }
     }
 
     /// One node's position: the sum of its terms (`w`: its two offsets).

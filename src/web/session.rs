@@ -182,9 +182,6 @@ fn read_model(
     }
 }
 
-/// The scaled Jacobian the refinement's untangling aims for (as `repose pose --untangle`).
-pub const REFINE_TARGET: f64 = 0.2;
-
 /// Refine a posture for export (what the page's worker runs on request): the posture reached in
 /// steps of at most `max_step_deg` with the tissue re-kriged at each, then untangled, exactly as
 /// `repose pose --stepped DEG --untangle [--rotation-aware]`. `prepared` is the blend table the page
@@ -231,10 +228,7 @@ pub fn refine_model(
             &posture,
             blend,
             &options,
-            &Refine {
-                target: REFINE_TARGET,
-                ..Refine::stepped(max_step_deg)
-            },
+            &Refine::stepped(max_step_deg),
         )
         .map_err(|e| e.to_string())?;
     let (x, q) = (refined.positions, refined.refine);
