@@ -2,7 +2,7 @@
 //! grouped by what their nodes are (which bone part, or soft tissue), with one element id each.
 //!
 //! `cargo run --release --example inverted_at -- BODY.glb knee_r.flexion=60 [MOTION=DEG ...]
-//!  [--stepped DEG] [--untangle] [--rotation-aware] [--below SJ] [--show ELEMENT]`
+//!  [--stepped DEG] [--untangle] [--tries N] [--rotation-aware] [--below SJ] [--show ELEMENT]`
 //!
 //! `--below SJ` lists the hexes at scaled Jacobian SJ or less instead of the inverted ones (0).
 
@@ -21,11 +21,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .ok_or("usage: inverted_at BODY.glb MOTION=DEG ...")?;
     let (mut posture, mut stepped, mut untangle, mut blend, mut show) =
         (Posture::new(), None, false, Blend::Kriging, None);
-    let mut below = 0.0;
+    let (mut below, mut tries) = (0.0, Refine::DEFAULT_TRIES);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--stepped" => stepped = Some(args.next().ok_or("--stepped DEG")?.parse::<f64>()?),
             "--untangle" => untangle = true,
+            "--tries" => tries = args.next().ok_or("--tries N")?.parse::<usize>()?.max(1),
             "--below" => below = args.next().ok_or("--below SJ")?.parse::<f64>()?,
             "--rotation-aware" => blend = Blend::RotationAware,
             "--show" => show = Some(args.next().ok_or("--show ELEMENT")?.parse::<u64>()?),
@@ -41,7 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let catalog = Catalog::builtin()?;
     let options = PrepareOptions::default();
     let p = Positioner::prepare(&catalog, &model, &binding, &options)?;
-    let steps = stepped.map_or(1, |d| steps_for(&posture, d));
+    let mut steps = stepped.map_or(1, |d| steps_for(&posture, d));
     let pos = if untangle {
         // As `repose pose --untangle`: the best of the tries in more steps if the first fails.
         let r = p.pose_refined(
@@ -49,12 +50,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &posture,
             blend,
             &options,
-            &Refine::stepped(stepped.unwrap_or(f64::INFINITY)),
+            &Refine {
+                tries,
+                ..Refine::stepped(stepped.unwrap_or(f64::INFINITY))
+            },
         )?;
         println!(
             "refined in {} steps ({} tries): {:?}",
             r.steps, r.tries, r.refine
         );
+        // The try kept may have taken more steps than the first.
+        steps = r.steps;
         r.positions
     } else {
         p.pose_stepped(&posture, blend, steps, &options)?
