@@ -12,8 +12,9 @@
 //! bad, the tries in more steps (`Positioner::pose_refined`) are made too, the best kept.
 //!
 //! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--resolution 1]
-//!  [--only MOTION[+|-]]... [--feed]` (`--only`: that motion, or only its positive or negative
-//! direction, repeatable; `--feed`: each step of the walk starts from the untangled positions of
+//!  [--only MOTION[+|-]]... [--tries N] [--feed]` (`--only`: that motion, or only its positive or
+//! negative direction, repeatable; `--tries`: the refined pose's most tries, as `repose pose
+//! --tries`, default 4; `--feed`: each step of the walk starts from the untangled positions of
 //! the step before; the bisection does not feed)
 
 use std::collections::{BTreeSet, HashMap};
@@ -61,16 +62,18 @@ fn judge(model: &FeModel, index: &HashMap<u64, usize>, x: &[[f64; 3]]) -> (usize
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let path = args.next().ok_or(
-        "usage: motion_limits BODY.glb [--step DEG] [--resolution DEG] [--only MOTION[+|-]]... [--feed]",
+        "usage: motion_limits BODY.glb [--step DEG] [--resolution DEG] [--only MOTION[+|-]]... [--tries N] [--feed]",
     )?;
     let (mut step, mut resolution, mut only, mut feed) =
         (10.0_f64, 1.0_f64, Vec::<String>::new(), false);
+    let mut tries = Refine::DEFAULT_TRIES;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--step" => step = args.next().ok_or("--step DEG")?.parse()?,
             "--resolution" => resolution = args.next().ok_or("--resolution DEG")?.parse()?,
             "--only" => only.push(args.next().ok_or("--only MOTION")?),
             "--feed" => feed = true,
+            "--tries" => tries = args.next().ok_or("--tries N")?.parse::<usize>()?.max(1),
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
@@ -257,7 +260,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                             &q,
                             Blend::Kriging,
                             &options,
-                            &Refine::stepped(step),
+                            &Refine {
+                                tries,
+                                ..Refine::stepped(step)
+                            },
                         )?;
                         return Ok(r.positions);
                     }
