@@ -26,7 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         match a.as_str() {
             "--stepped" => stepped = Some(args.next().ok_or("--stepped DEG")?.parse::<f64>()?),
             "--untangle" => untangle = true,
-            "--tries" => tries = args.next().ok_or("--tries N")?.parse::<usize>()?.max(1),
+            "--tries" => tries = args.next().ok_or("--tries N")?.parse()?,
             "--below" => below = args.next().ok_or("--below SJ")?.parse::<f64>()?,
             "--rotation-aware" => blend = Blend::RotationAware,
             "--show" => show = Some(args.next().ok_or("--show ELEMENT")?.parse::<u64>()?),

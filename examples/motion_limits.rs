@@ -73,7 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--resolution" => resolution = args.next().ok_or("--resolution DEG")?.parse()?,
             "--only" => only.push(args.next().ok_or("--only MOTION")?),
             "--feed" => feed = true,
-            "--tries" => tries = args.next().ok_or("--tries N")?.parse::<usize>()?.max(1),
+            "--tries" => tries = args.next().ok_or("--tries N")?.parse()?,
             other => return Err(format!("unknown argument {other}").into()),
         }
     }

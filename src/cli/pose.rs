@@ -165,9 +165,6 @@ pub struct StepArgs {
     pub tries: usize,
 }
 
-/// The scaled Jacobian `--untangle` aims for.
-pub const UNTANGLE_TARGET: f64 = Refine::TARGET;
-
 impl StepArgs {
     pub fn max_step(&self) -> Result<Option<f64>> {
         match self.stepped {
@@ -184,9 +181,8 @@ impl StepArgs {
             bail!("--tries 0: at least one try is needed");
         }
         Ok(Refine {
-            max_step_deg: self.max_step()?.unwrap_or(f64::INFINITY),
-            target: UNTANGLE_TARGET,
             tries: self.tries,
+            ..Refine::stepped(self.max_step()?.unwrap_or(f64::INFINITY))
         })
     }
 }
@@ -298,7 +294,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         let mut steps = max_step.map_or(1, |d| steps_for(&posture, d));
         let positions = if args.steps.untangle {
             let r = positioner.pose_refined(&loaded.model, &posture, blend, &options, &refine)?;
-            untangle_with = Some((r.refine, r.tries, steps));
+            untangle_with = Some((r.refine, refine.target, r.tries, steps));
             steps = r.steps;
             r.positions
         } else {
@@ -327,10 +323,10 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         )
     };
     let mut after = after;
-    if let Some((q, tries, first)) = &untangle_with {
+    if let Some((q, target, tries, first)) = &untangle_with {
         let r = &q.untangle;
         println!(
-            "untangled{}: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {UNTANGLE_TARGET} {} -> {}, inverted {} -> {}{}",
+            "untangled{}: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {target} {} -> {}, inverted {} -> {}{}",
             if q.relaxed { " (the tissue around the bad hexes relaxed first)" } else { "" },
             q.pushed_out, r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after,
             if *tries > 1 { format!(" (the best of {tries} tries in {first} to {} steps)", first + tries - 1) } else { String::new() }
