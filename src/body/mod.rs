@@ -22,6 +22,7 @@ mod surface;
 pub use binding::{Binding, LandmarkDef, Segment};
 pub use cavity::{articulating_pairs, CavityReport};
 pub use pockets::PocketReport;
+pub(crate) use quality::hex_jacobians;
 pub use quality::{hex_scaled_jacobian, hex_tangle, hex_tangle_and_sj, BodyReport, HEX_EDGES};
 pub use source::{load as load_source, parse_obj, parse_rig, Skin, Source};
 

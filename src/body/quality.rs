@@ -32,7 +32,7 @@ fn det3(a: V3, b: V3, c: V3) -> f64 {
 
 /// The normalised Jacobians of a hex's eight corners (in [`CORNERS`] order) and of its centre, as
 /// Verdict takes them (-1 where an edge has no length).
-fn hex_jacobians(p: &[V3; 8]) -> ([f64; 8], f64) {
+pub(crate) fn hex_jacobians(p: &[V3; 8]) -> ([f64; 8], f64) {
     let corners = CORNERS.map(|c| {
         let o = p[c[0]];
         let a = sub(p[c[1]], o);

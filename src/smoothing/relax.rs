@@ -72,6 +72,38 @@ fn cbrt(c: f64) -> f64 {
     y
 }
 
+/// `e^x` from only IEEE arithmetic (as [`cbrt`], so native and wasm32 builds give the same bits):
+/// `x = k ln 2 + r` with `|r| <= ln 2 / 2`, `e^r` by its Taylor series to the 13th power (within
+/// a few ulps), times `2^k` built from its bits. 0 below -708, infinite above 709.
+pub(super) fn exp(x: f64) -> f64 {
+    if x.is_nan() {
+        return x;
+    }
+    if x < -708.0 {
+        return 0.0;
+    }
+    if x > 709.0 {
+        return f64::INFINITY;
+    }
+    // ln 2 in two parts (fdlibm's), the first with its low bits zero, so that k ln 2 is taken off
+    // without loss.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    let k = (x * std::f64::consts::LOG2_E).round();
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut term = 1.0;
+    let mut sum = 1.0;
+    for n in 1..=13 {
+        term *= r / n as f64;
+        sum += term;
+    }
+    // 2^k in two factors, each a normal number for every k in range.
+    let k = k as i64;
+    let half = k / 2;
+    let two = |e: i64| f64::from_bits(((e + 1023) as u64) << 52);
+    sum * two(half) * two(k - half)
+}
+
 /// One value per variable.
 type Field = Vec<Vector3<f64>>;
 
@@ -473,6 +505,20 @@ mod tests {
         assert_eq!(cbrt(0.0), 0.0);
         assert_eq!(cbrt(-1.0), 0.0);
         assert_eq!(cbrt(8.0), 2.0);
+    }
+
+    #[test]
+    fn the_exponential_is_within_a_few_ulps() {
+        for i in -6900..=6900 {
+            let x = i as f64 * 0.1013;
+            let (r, e) = (exp(x), x.exp());
+            assert!(
+                (r - e).abs() <= 4.0 * f64::EPSILON * e,
+                "exp({x}): {r} against {e}"
+            );
+        }
+        assert_eq!(exp(0.0), 1.0);
+        assert_eq!(exp(-800.0), 0.0);
     }
 
     #[test]

@@ -13,7 +13,10 @@
 //! the leximin order (the least first, then the next): a neighbour of a bad hex makes room for it
 //! without becoming bad itself, which a move judged by the bad hexes alone cannot see. The
 //! polishing is kept only if it leaves fewer inverted hexes, or as many and fewer below the
-//! target, or as many of both and a higher least scaled Jacobian.
+//! target, or as many of both and a higher least scaled Jacobian. What it still leaves below the
+//! target goes to a joint ascent of the same nodes, all moving at once along the gradient of a
+//! soft minimum of their elements' corner Jacobians (the pattern searches stop where a corner
+//! rises only when several nodes move together), kept on the same terms.
 //! Bones and other fixed nodes stay; a node given a plane (the skin's nodes in their tangent
 //! plane, nodes just moved out of a bone on its surface) slides in it; a node moved out of a bone
 //! may also move further out. No edge may shrink below a fifth of its length before untangling, so
@@ -23,7 +26,7 @@
 
 use std::collections::HashMap;
 
-use crate::body::{hex_scaled_jacobian, hex_tangle_and_sj, HEX_EDGES as EDGES};
+use crate::body::{hex_jacobians, hex_scaled_jacobian, hex_tangle_and_sj, HEX_EDGES as EDGES};
 use crate::model::{ElementKind, FeModel};
 use crate::quality::MasterSolid;
 
@@ -39,6 +42,8 @@ pub struct UntangleReport {
     /// Nodes moved at least once.
     pub moved: usize,
     pub sweeps: usize,
+    /// Steps of the joint ascent that were kept (0 where none ran or it was not kept).
+    pub ascent_steps: usize,
 }
 
 /// Untangle a posed model: the movable nodes are the soft tissue of the joint regions (`bone` has
@@ -189,7 +194,7 @@ impl ModelMesh {
             &movable,
             (&slide, &outward, &guard),
             target,
-            (200, POLISH_SWEEPS),
+            (200, POLISH_SWEEPS, ASCENT_ITERATIONS),
         )
     }
 
@@ -320,6 +325,10 @@ const POLISH_RINGS: usize = 2;
 const POLISH_MARGIN: f64 = 0.1;
 /// At most this many polishing sweeps (each visits every node near a bad hex once).
 const POLISH_SWEEPS: usize = 50;
+/// The joint ascent after the polishing: the soft minimum's sharpness (terms 0.01 above the least
+/// weigh e^-1 of it) and at most this many gradient steps (tried or taken).
+const ASCENT_BETA: f64 = 100.0;
+const ASCENT_ITERATIONS: usize = 1000;
 
 /// The movable nodes of the hexes within `rings` hex neighbourhoods (sharing a node) of a hex
 /// below `target`.
@@ -625,6 +634,263 @@ impl Mesh<'_> {
         moved
     }
 
+    /// The terms of [`Mesh::ascend`]'s objective at `x`: the nine normalised Jacobians (corners and
+    /// centre) of each hex of `hs` and the scaled Jacobian of each shell of `ss` (scaled to the
+    /// hexes' scale as in [`Mesh::capped`]), each capped at `cap`.
+    fn terms(&self, x: &[[f64; 3]], (hs, ss): (&[u32], &[u32]), cap: f64, out: &mut Vec<f64>) {
+        out.clear();
+        for &h in hs {
+            let (c, m) = hex_jacobians(&self.points(x, h));
+            out.extend(
+                c.iter()
+                    .chain([&m])
+                    .map(|&j| if j.is_nan() { -1.0 } else { j.min(cap) }),
+            );
+        }
+        for &s in ss {
+            out.push(self.shell_sj(x, s).min(SKIN_TARGET) * cap / SKIN_TARGET);
+        }
+    }
+
+    /// Whether a step from `from` to `x` keeps the rules of every move for the nodes `group`: no
+    /// edge at one shorter than allowed and shorter than it was (the error names the node and the
+    /// edge's other end), no slave node of `guarded` deep in its master (the node and
+    /// `usize::MAX`), no hex of `hs` marked `upright`
+    /// inverted, no shell of `ss` marked `unfolded` folded (an empty error).
+    fn admissible(
+        &self,
+        (from, x): (&[[f64; 3]], &[[f64; 3]]),
+        group: &[usize],
+        (hs, ss): (&[u32], &[u32]),
+        (upright, unfolded): (&[bool], &[bool]),
+        guarded: &[usize],
+    ) -> Result<(), Vec<(usize, usize)>> {
+        let mut culprits: Vec<(usize, usize)> = guarded
+            .iter()
+            .filter(|&&v| self.guard.deep(v, x[v]))
+            .map(|&v| (v, usize::MAX))
+            .collect();
+        for &v in group {
+            for &h in &self.node_hexes[v] {
+                let hex = &self.hexes[h as usize];
+                for e in EDGES {
+                    let (a, b) = (hex[e[0]] as usize, hex[e[1]] as usize);
+                    if a != v && b != v {
+                        continue;
+                    }
+                    let l = dist(x[a], x[b]);
+                    if l < self.min_edge[v] && l < dist(from[a], from[b]) {
+                        culprits.push((v, if a == v { b } else { a }));
+                    }
+                }
+            }
+        }
+        if !culprits.is_empty() {
+            culprits.sort_unstable();
+            culprits.dedup();
+            return Err(culprits);
+        }
+        let kept = hs
+            .iter()
+            .zip(upright)
+            .all(|(&h, &up)| !up || self.sj(x, h) > 0.0)
+            && ss
+                .iter()
+                .zip(unfolded)
+                .all(|(&s, &up)| !up || self.shell_sj(x, s) > 0.0);
+        if kept {
+            Ok(())
+        } else {
+            Err(Vec::new())
+        }
+    }
+
+    /// Joint ascent of the nodes `group` (all at once, where the pattern searches move one node
+    /// or one face at a time): gradient steps on the soft minimum
+    /// `m - ln(sum exp(-ASCENT_BETA (t - m))) / ASCENT_BETA` of the [`Mesh::terms`] at `cap`
+    /// (`m` their least), the gradient by central differences and each node's part of it taken
+    /// into the plane it slides in, the step grown after a success and halved after a failure.
+    /// A step is taken when it raises the soft minimum and keeps [`Mesh::admissible`]. A bad hex
+    /// whose worst corner can only rise when several nodes around it move together, each move
+    /// alone lowering another corner, is lifted so. The steps taken.
+    fn ascend(&self, x: &mut [[f64; 3]], group: &[usize], cap: f64, iterations: usize) -> usize {
+        let group: Vec<usize> = group
+            .iter()
+            .copied()
+            .filter(|&v| {
+                !self
+                    .slide
+                    .get(v)
+                    .copied()
+                    .flatten()
+                    .is_some_and(|n| n[0].is_nan())
+            })
+            .collect();
+        let hs = Self::at(&self.node_hexes, &group);
+        let ss = Self::at(&self.node_shells, &group);
+        let upright: Vec<bool> = hs.iter().map(|&h| self.sj(x, h) > 0.0).collect();
+        let unfolded: Vec<bool> = ss.iter().map(|&s| self.shell_sj(x, s) > 0.0).collect();
+        let keep = (upright.as_slice(), unfolded.as_slice());
+        let guarded: Vec<usize> = group
+            .iter()
+            .copied()
+            .filter(|&v| !self.guard.slave_of[v].is_empty() && !self.guard.deep(v, x[v]))
+            .collect();
+        // The soft minimum is `m - ln(sum) / ASCENT_BETA` of the sum of `e^(-ASCENT_BETA (t - m))`
+        // at any reference `m`: it rises where that sum, at the same reference, falls (compared
+        // so, the logarithm is not needed).
+        let least = |t: &[f64]| t.iter().copied().fold(f64::INFINITY, f64::min);
+        let weight = |q: f64, m: f64| super::relax::exp(-ASCENT_BETA * (q - m));
+        let sum = |t: &[f64], m: f64| t.iter().map(|&q| weight(q, m)).sum::<f64>();
+        let mut t = Vec::new();
+        self.terms(x, (&hs, &ss), cap, &mut t);
+        if t.iter().all(|&q| q >= cap) {
+            return 0;
+        }
+        let mut m = least(&t);
+        let mut f = sum(&t, m);
+        // The weight of each term in the soft minimum's gradient, by hex and by shell.
+        let pos_h: HashMap<u32, usize> = hs.iter().enumerate().map(|(k, &h)| (h, k)).collect();
+        let pos_s: HashMap<u32, usize> = ss.iter().enumerate().map(|(k, &s)| (s, k)).collect();
+        let unit = group
+            .iter()
+            .map(|&v| self.min_edge[v])
+            .fold(f64::INFINITY, f64::min);
+        let mut step = 0.5 * unit;
+        let floor = 1e-3 * unit;
+        let mut steps = 0;
+        let mut trial = x.to_vec();
+        let mut tn = Vec::new();
+        let mut frozen = vec![false; group.len()];
+        // Per node: the nodes at the other end of its edges that may not come nearer.
+        let mut apart: Vec<Vec<usize>> = vec![Vec::new(); group.len()];
+        let (mut grad, mut largest): (Vec<[f64; 3]>, f64) = (Vec::new(), 0.0);
+        let mut fresh = false;
+        for _ in 0..iterations {
+            if step <= floor {
+                break;
+            }
+            // The gradient, again only where the nodes or their holds changed.
+            if !fresh {
+                fresh = true;
+                let w: Vec<f64> = t.iter().map(|&q| weight(q, m)).collect();
+                let total = f;
+                let hd = 1e-4 * unit;
+                grad.clear();
+                largest = 0.0;
+                for (k, &v) in group.iter().enumerate() {
+                    if frozen[k] {
+                        grad.push([0.0; 3]);
+                        continue;
+                    }
+                    let mut g = [0.0; 3];
+                    let (hv, sv) = (&self.node_hexes[v], &self.node_shells[v]);
+                    let local = |x: &[[f64; 3]]| -> f64 {
+                        let mut sum = 0.0;
+                        for &h in hv {
+                            let k = pos_h[&h];
+                            let (c, mm) = hex_jacobians(&self.points(x, h));
+                            for (i, j) in c.iter().chain([&mm]).enumerate() {
+                                let j = if j.is_nan() { -1.0 } else { j.min(cap) };
+                                sum += w[9 * k + i] * j;
+                            }
+                        }
+                        for &s in sv {
+                            let k = 9 * hs.len() + pos_s[&s];
+                            sum += w[k] * self.shell_sj(x, s).min(SKIN_TARGET) * cap / SKIN_TARGET;
+                        }
+                        sum
+                    };
+                    let base = x[v];
+                    for (a, ga) in g.iter_mut().enumerate() {
+                        x[v][a] = base[a] + hd;
+                        let up = local(x);
+                        x[v][a] = base[a] - hd;
+                        let down = local(x);
+                        x[v][a] = base[a];
+                        *ga = (up - down) / (2.0 * hd * total);
+                    }
+                    let mut g = self.allowed(v, g);
+                    // No nearer to an edge's end that is too near: the part of the step towards it
+                    // is taken out (the ends that the plane leaves no room to get away from hold it).
+                    for &o in &apart[k] {
+                        let e = [x[v][0] - x[o][0], x[v][1] - x[o][1], x[v][2] - x[o][2]];
+                        let l2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+                        let d = g[0] * e[0] + g[1] * e[1] + g[2] * e[2];
+                        if l2 > 0.0 && d < 0.0 {
+                            g = self.allowed(
+                                v,
+                                [
+                                    g[0] - d * e[0] / l2,
+                                    g[1] - d * e[1] / l2,
+                                    g[2] - d * e[2] / l2,
+                                ],
+                            );
+                        }
+                    }
+                    largest = largest.max((g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt());
+                    grad.push(g);
+                }
+            }
+            if largest <= 0.0 {
+                break;
+            }
+            trial.copy_from_slice(x);
+            for (&v, g) in group.iter().zip(&grad) {
+                for a in 0..3 {
+                    trial[v][a] = x[v][a] + step * g[a] / largest;
+                }
+            }
+            // A slave node the step takes into its master goes back onto the master's surface.
+            for &v in &guarded {
+                for &k in &self.guard.slave_of[v] {
+                    if let Some((q, d)) = self.guard.solids[k as usize].depth(trial[v]) {
+                        if d > 0.5 * PUSH_OUT_TOL {
+                            trial[v] = q;
+                        }
+                    }
+                }
+            }
+            self.terms(&trial, (&hs, &ss), cap, &mut tn);
+            let rise = sum(&tn, m) < f * (1.0 - 1e-10);
+            let adm = self.admissible((x, &trial), &group, (&hs, &ss), keep, &guarded);
+            match adm {
+                Ok(()) if rise => {
+                    for &v in &group {
+                        x[v] = trial[v];
+                    }
+                    std::mem::swap(&mut t, &mut tn);
+                    m = least(&t);
+                    f = sum(&t, m);
+                    steps += 1;
+                    fresh = false;
+                    step *= 1.5;
+                }
+                // Nodes held by an edge or a master hold still from here on; the step is tried
+                // again without them.
+                Err(culprits) if !culprits.is_empty() => {
+                    fresh = false;
+                    for (v, other) in culprits {
+                        let Ok(k) = group.binary_search(&v) else {
+                            continue;
+                        };
+                        if other == usize::MAX || apart[k].contains(&other) {
+                            // Held by a master, or by an edge whose other end moves too.
+                            frozen[k] = true;
+                            if let Ok(j) = group.binary_search(&other) {
+                                frozen[j] = true;
+                            }
+                        } else {
+                            apart[k].push(other);
+                        }
+                    }
+                }
+                _ => step *= 0.5,
+            }
+        }
+        steps
+    }
+
     /// The sum of the untangling measures (see [`crate::body::hex_tangle`]: 0 when every corner
     /// reaches the target, more negative the worse) of `hs`, and of the shells `ss` short of
     /// [`SKIN_TARGET`]; `None` when a hex of `hs` marked `upright` is inverted, a shell of `ss`
@@ -765,7 +1031,7 @@ pub fn untangle_sliding(
         movable,
         (slide, &[], &guard),
         target,
-        (max_sweeps, POLISH_SWEEPS.min(max_sweeps)),
+        (max_sweeps, POLISH_SWEEPS.min(max_sweeps), ASCENT_ITERATIONS),
     )
 }
 
@@ -777,7 +1043,7 @@ fn untangle_constrained(
     movable: &[bool],
     (slide, outward, guard): (&[Option<[f64; 3]>], &[bool], &Guard),
     target: f64,
-    (max_sweeps, polish_sweeps): (usize, usize),
+    (max_sweeps, polish_sweeps, ascent_iterations): (usize, usize, usize),
 ) -> UntangleReport {
     // Aim a hair above the target: a hex left exactly at it must still read as at it when the
     // scaled Jacobian is evaluated again elsewhere, in another order of rounding.
@@ -975,6 +1241,26 @@ fn untangle_constrained(
         x.copy_from_slice(&before);
         moved = moved_before;
     }
+    // What the polishing left below the target: the nodes near it ascend together, kept only if
+    // that judges better (so a pose the moves above untangle is not touched).
+    if ascent_iterations > 0 && count(x).0 > 0 {
+        let start = judge(x);
+        let before = x.to_vec();
+        let active = near_bad(x, hexes, &vec![true; n], target, POLISH_RINGS);
+        let group: Vec<usize> = (0..n)
+            .filter(|&v| active[v] && !mesh.node_hexes[v].is_empty())
+            .collect();
+        let steps = mesh.ascend(x, &group, target + POLISH_MARGIN, ascent_iterations);
+        let did = steps > 0;
+        if did && judge(x) < start {
+            for &v in &group {
+                moved[v] |= x[v] != before[v];
+            }
+            report.ascent_steps = steps;
+        } else {
+            x.copy_from_slice(&before);
+        }
+    }
     let (below_after, inverted_after) = count(x);
     report.below_after = below_after;
     report.inverted_after = inverted_after;
@@ -1066,7 +1352,7 @@ pub(super) mod tests {
                 &movable,
                 (&[], &[], &guard),
                 0.2,
-                (20, polish),
+                (20, polish, 0),
             );
             (y, r)
         };
@@ -1091,6 +1377,97 @@ pub(super) mod tests {
     }
 
     #[test]
+    fn the_joint_ascent_lifts_what_the_polishing_leaves_below_the_target() {
+        // A state found by search in which the node-by-node polishing leaves three hexes below
+        // 0.2 (none inverted) and the nodes moving together lift them all.
+        let (mut x, hexes, movable) = block();
+        for (v, p) in x.iter_mut().enumerate() {
+            if movable[v] {
+                let t = v as f64 + 341.0 * 13.1;
+                p[0] += 0.7 * (1.7 * t).sin();
+                p[1] += 0.7 * (2.3 * t).cos();
+                p[2] += 0.7 * (0.9 * t).sin();
+            }
+        }
+        let guard = Guard::new(&[], x.len());
+        let run = |ascent: usize| {
+            let mut y = x.clone();
+            let r = untangle_constrained(
+                &mut y,
+                (&hexes, &[]),
+                &movable,
+                (&[], &[], &guard),
+                0.2,
+                (20, 20, ascent),
+            );
+            (y, r)
+        };
+        let worst = |y: &[[f64; 3]]| {
+            (0..hexes.len())
+                .map(|h| hex_scaled_jacobian(&hexes[h].map(|v| y[v as usize])))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (before, polished) = run(0);
+        assert_eq!(
+            (
+                polished.below_after,
+                polished.inverted_after,
+                polished.ascent_steps
+            ),
+            (3, 0, 0),
+            "{polished:?}"
+        );
+        let (y, ascended) = run(ASCENT_ITERATIONS);
+        assert_eq!(
+            (ascended.below_after, ascended.inverted_after),
+            (0, 0),
+            "{ascended:?}"
+        );
+        assert!(ascended.ascent_steps > 0, "{ascended:?}");
+        assert!(
+            worst(&y) >= 0.2 && worst(&y) > worst(&before),
+            "{}",
+            worst(&y)
+        );
+        // What came before the ascent is the same, so it is where the two part.
+        assert_eq!(ascended.sweeps, polished.sweeps);
+        for (i, p) in y.iter().enumerate() {
+            if !movable[i] {
+                assert_eq!(*p, x[i], "node {i}");
+            }
+        }
+        // The ascent shortens no edge below a fifth of the shortest edge before the untangling
+        // at either end (the bound of the moves before it), nor one already shorter.
+        let shortest = |v: usize| {
+            hexes
+                .iter()
+                .flat_map(|hex| {
+                    EDGES
+                        .iter()
+                        .map(move |e| (hex[e[0]] as usize, hex[e[1]] as usize))
+                })
+                .filter(|&(a, b)| a == v || b == v)
+                .map(|(a, b)| dist(x[a], x[b]))
+                .fold(f64::INFINITY, f64::min)
+        };
+        for hex in &hexes {
+            for e in EDGES {
+                let (a, b) = (hex[e[0]] as usize, hex[e[1]] as usize);
+                let allowed = [a, b]
+                    .into_iter()
+                    .filter(|&v| movable[v])
+                    .map(|v| 0.2 * shortest(v))
+                    .fold(0.0, f64::max);
+                let l = dist(y[a], y[b]);
+                assert!(
+                    l >= allowed.min(dist(before[a], before[b])),
+                    "edge {a}-{b}: {l}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn a_mesh_untangled_to_the_target_is_not_polished() {
         // The polishing starts only where the untangling's own moves left a hex below the target.
         let (mut x, hexes, movable) = block();
@@ -1103,7 +1480,7 @@ pub(super) mod tests {
             &movable,
             (&[], &[], &guard),
             0.2,
-            (20, 0),
+            (20, 0, 0),
         );
         let mut b = x.clone();
         let rb = untangle_constrained(
@@ -1112,7 +1489,7 @@ pub(super) mod tests {
             &movable,
             (&[], &[], &guard),
             0.2,
-            (20, 20),
+            (20, 20, ASCENT_ITERATIONS),
         );
         // Nothing was left below the target, so there was nothing to polish.
         assert_eq!(ra.below_after, 0);
@@ -1181,7 +1558,7 @@ pub(super) mod tests {
                 &movable,
                 (&slide, &outward, &guard),
                 0.2,
-                (20, 20),
+                (20, 20, ASCENT_ITERATIONS),
             );
             (x[21], r)
         };
@@ -1307,7 +1684,7 @@ pub(super) mod tests {
                 &movable,
                 (&[], &[], &guard),
                 0.2,
-                (20, 20),
+                (20, 20, ASCENT_ITERATIONS),
             )
         };
         let mut blind = x.clone();
