@@ -640,16 +640,24 @@ impl Mesh<'_> {
     fn terms(&self, x: &[[f64; 3]], (hs, ss): (&[u32], &[u32]), cap: f64, out: &mut Vec<f64>) {
         out.clear();
         for &h in hs {
-            let (c, m) = hex_jacobians(&self.points(x, h));
-            out.extend(
-                c.iter()
-                    .chain([&m])
-                    .map(|&j| if j.is_nan() { -1.0 } else { j.min(cap) }),
-            );
+            out.extend(self.hex_terms(x, h, cap));
         }
         for &s in ss {
-            out.push(self.shell_sj(x, s).min(SKIN_TARGET) * cap / SKIN_TARGET);
+            out.push(self.shell_term(x, s, cap));
         }
+    }
+
+    /// Hex `h`'s nine terms of [`Mesh::terms`].
+    fn hex_terms(&self, x: &[[f64; 3]], h: u32, cap: f64) -> [f64; 9] {
+        let (c, m) = hex_jacobians(&self.points(x, h));
+        let mut t = [m; 9];
+        t[..8].copy_from_slice(&c);
+        t.map(|j| if j.is_nan() { -1.0 } else { j.min(cap) })
+    }
+
+    /// Shell `s`'s term of [`Mesh::terms`].
+    fn shell_term(&self, x: &[[f64; 3]], s: u32, cap: f64) -> f64 {
+        self.shell_sj(x, s).min(SKIN_TARGET) * cap / SKIN_TARGET
     }
 
     /// Whether a step from `from` to `x` keeps the rules of every move for the nodes `group`: no
@@ -788,16 +796,13 @@ impl Mesh<'_> {
                     let local = |x: &[[f64; 3]]| -> f64 {
                         let mut sum = 0.0;
                         for &h in hv {
-                            let k = pos_h[&h];
-                            let (c, mm) = hex_jacobians(&self.points(x, h));
-                            for (i, j) in c.iter().chain([&mm]).enumerate() {
-                                let j = if j.is_nan() { -1.0 } else { j.min(cap) };
-                                sum += w[9 * k + i] * j;
+                            let k = 9 * pos_h[&h];
+                            for (i, j) in self.hex_terms(x, h, cap).into_iter().enumerate() {
+                                sum += w[k + i] * j;
                             }
                         }
                         for &s in sv {
-                            let k = 9 * hs.len() + pos_s[&s];
-                            sum += w[k] * self.shell_sj(x, s).min(SKIN_TARGET) * cap / SKIN_TARGET;
+                            sum += w[9 * hs.len() + pos_s[&s]] * self.shell_term(x, s, cap);
                         }
                         sum
                     };
@@ -1215,6 +1220,13 @@ fn untangle_constrained(
         (inverted, below, -worst)
     };
     let unpolished = judge(x);
+    // The movable nodes within POLISH_RINGS hex neighbourhoods of the hexes below the target.
+    let near_polish = |x: &[[f64; 3]]| -> Vec<usize> {
+        let active = near_bad(x, hexes, &vec![true; n], target, POLISH_RINGS);
+        (0..n)
+            .filter(|&v| active[v] && !mesh.node_hexes[v].is_empty())
+            .collect()
+    };
     let mut polished = false;
     for _ in 0..polish_sweeps {
         let bad: Vec<bool> = (0..hexes.len())
@@ -1223,9 +1235,8 @@ fn untangle_constrained(
         if !bad.contains(&true) {
             break;
         }
-        let active = near_bad(x, hexes, &vec![true; n], target, POLISH_RINGS);
         let mut any = false;
-        for v in (0..n).filter(|&v| active[v] && !mesh.node_hexes[v].is_empty()) {
+        for v in near_polish(x) {
             if mesh.polish(x, v, target + POLISH_MARGIN, &dirs) {
                 moved[v] = true;
                 any = true;
@@ -1246,10 +1257,7 @@ fn untangle_constrained(
     if ascent_iterations > 0 && count(x).0 > 0 {
         let start = judge(x);
         let before = x.to_vec();
-        let active = near_bad(x, hexes, &vec![true; n], target, POLISH_RINGS);
-        let group: Vec<usize> = (0..n)
-            .filter(|&v| active[v] && !mesh.node_hexes[v].is_empty())
-            .collect();
+        let group = near_polish(x);
         let steps = mesh.ascend(x, &group, target + POLISH_MARGIN, ascent_iterations);
         let did = steps > 0;
         if did && judge(x) < start {
@@ -1330,32 +1338,47 @@ pub(super) mod tests {
         }
     }
 
+    /// [`block`] with its interior nodes thrown about by `amplitude` (the same throw for the same
+    /// `seed`).
+    fn thrown_block(seed: f64, amplitude: f64) -> (Vec<[f64; 3]>, Vec<[u32; 8]>, Vec<bool>) {
+        let (mut x, hexes, movable) = block();
+        for (v, p) in x.iter_mut().enumerate() {
+            if movable[v] {
+                let t = v as f64 + seed * 13.1;
+                p[0] += amplitude * (1.7 * t).sin();
+                p[1] += amplitude * (2.3 * t).cos();
+                p[2] += amplitude * (0.9 * t).sin();
+            }
+        }
+        (x, hexes, movable)
+    }
+
+    /// `x` untangled to 0.2 with no contacts, planes or shells: the positions and the report.
+    fn untangled(
+        x: &[[f64; 3]],
+        hexes: &[[u32; 8]],
+        movable: &[bool],
+        sweeps: (usize, usize, usize),
+    ) -> (Vec<[f64; 3]>, UntangleReport) {
+        let guard = Guard::new(&[], x.len());
+        let mut y = x.to_vec();
+        let r = untangle_constrained(
+            &mut y,
+            (hexes, &[]),
+            movable,
+            (&[], &[], &guard),
+            0.2,
+            sweeps,
+        );
+        (y, r)
+    }
+
     #[test]
     fn polishing_lifts_what_the_bad_hexes_own_moves_leave_below_the_target() {
         // Every interior node thrown about (a state found by search in which the moves of the bad
         // hexes' nodes leave one hex below 0.2 and two movable nodes unmoved).
-        let (mut x, hexes, movable) = block();
-        for (v, p) in x.iter_mut().enumerate() {
-            if movable[v] {
-                let t = v as f64 + 210.0 * 13.1;
-                p[0] += 0.5 * (1.7 * t).sin();
-                p[1] += 0.5 * (2.3 * t).cos();
-                p[2] += 0.5 * (0.9 * t).sin();
-            }
-        }
-        let guard = Guard::new(&[], x.len());
-        let run = |polish: usize| {
-            let mut y = x.clone();
-            let r = untangle_constrained(
-                &mut y,
-                (&hexes, &[]),
-                &movable,
-                (&[], &[], &guard),
-                0.2,
-                (20, polish, 0),
-            );
-            (y, r)
-        };
+        let (x, hexes, movable) = thrown_block(210.0, 0.5);
+        let run = |polish: usize| untangled(&x, &hexes, &movable, (20, polish, 0));
         let (_, plain) = run(0);
         assert!(plain.below_after > 0 && plain.moved < 8, "{plain:?}");
         let (y, polished) = run(20);
@@ -1380,28 +1403,8 @@ pub(super) mod tests {
     fn the_joint_ascent_lifts_what_the_polishing_leaves_below_the_target() {
         // A state found by search in which the node-by-node polishing leaves three hexes below
         // 0.2 (none inverted) and the nodes moving together lift them all.
-        let (mut x, hexes, movable) = block();
-        for (v, p) in x.iter_mut().enumerate() {
-            if movable[v] {
-                let t = v as f64 + 341.0 * 13.1;
-                p[0] += 0.7 * (1.7 * t).sin();
-                p[1] += 0.7 * (2.3 * t).cos();
-                p[2] += 0.7 * (0.9 * t).sin();
-            }
-        }
-        let guard = Guard::new(&[], x.len());
-        let run = |ascent: usize| {
-            let mut y = x.clone();
-            let r = untangle_constrained(
-                &mut y,
-                (&hexes, &[]),
-                &movable,
-                (&[], &[], &guard),
-                0.2,
-                (20, 20, ascent),
-            );
-            (y, r)
-        };
+        let (x, hexes, movable) = thrown_block(341.0, 0.7);
+        let run = |ascent: usize| untangled(&x, &hexes, &movable, (20, 20, ascent));
         let worst = |y: &[[f64; 3]]| {
             (0..hexes.len())
                 .map(|h| hex_scaled_jacobian(&hexes[h].map(|v| y[v as usize])))
@@ -1472,25 +1475,8 @@ pub(super) mod tests {
         // The polishing starts only where the untangling's own moves left a hex below the target.
         let (mut x, hexes, movable) = block();
         x[21] = [2.4, 2.3, 2.2];
-        let guard = Guard::new(&[], x.len());
-        let mut a = x.clone();
-        let ra = untangle_constrained(
-            &mut a,
-            (&hexes, &[]),
-            &movable,
-            (&[], &[], &guard),
-            0.2,
-            (20, 0, 0),
-        );
-        let mut b = x.clone();
-        let rb = untangle_constrained(
-            &mut b,
-            (&hexes, &[]),
-            &movable,
-            (&[], &[], &guard),
-            0.2,
-            (20, 20, ASCENT_ITERATIONS),
-        );
+        let (a, ra) = untangled(&x, &hexes, &movable, (20, 0, 0));
+        let (b, rb) = untangled(&x, &hexes, &movable, (20, 20, ASCENT_ITERATIONS));
         // Nothing was left below the target, so there was nothing to polish.
         assert_eq!(ra.below_after, 0);
         assert_eq!(a, b);
