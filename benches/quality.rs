@@ -1,6 +1,7 @@
 //! Full quality evaluation of a generated 150k-element hex model (structured 50 x 50 x 60 grid of
-//! 2 mm cells with seeded jitter), natively on one core. Prints ms per evaluation: the element
-//! metrics batched (`hex_qualities`) and one by one (`element_quality`), and the full report.
+//! 2 mm cells with seeded jitter), natively. Prints ms per evaluation: the element metrics on one
+//! core, batched (`hex_qualities`) and one by one (`element_quality`), and the full report on
+//! every core (`evaluate` splits the elements into chunks with rayon) and on one.
 //!
 //!     cargo bench --bench quality [-- RUNS]
 //!
@@ -154,7 +155,19 @@ fn main() {
             black_box(acc);
         },
     );
-    time("full report (evaluate)", runs, &mut || {
-        black_box(evaluate(&model, &topo, &positions, &options).expect("report"));
+    let threads = rayon::current_num_threads();
+    time(
+        &format!("full report (evaluate, {threads} threads)"),
+        runs,
+        &mut || {
+            black_box(evaluate(&model, &topo, &positions, &options).expect("report"));
+        },
+    );
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread pool");
+    time("full report (evaluate, 1 thread)", runs, &mut || {
+        one.install(|| black_box(evaluate(&model, &topo, &positions, &options).expect("report")));
     });
 }

@@ -218,6 +218,18 @@ pub fn evaluate(
     positions: &[[f64; 3]],
     options: &QualityOptions,
 ) -> Result<QualityReport, QualityError> {
+    evaluate_in_chunks(model, topo, positions, options, CHUNK)
+}
+
+/// [`evaluate`] with `chunk` elements per parallel chunk (any count from 1 gives the same report).
+fn evaluate_in_chunks(
+    model: &FeModel,
+    topo: &Topology,
+    positions: &[[f64; 3]],
+    options: &QualityOptions,
+    chunk: usize,
+) -> Result<QualityReport, QualityError> {
+    let chunk = chunk.max(1);
     if positions.len() != model.nodes.len() {
         return Err(QualityError::PositionCount {
             expected: model.nodes.len(),
@@ -258,80 +270,54 @@ pub fn evaluate(
         .map(|m| ElementKind::ALL.map(|k| m.props().map_or(f64::NAN, |p| p.wave_speed(k))))
         .collect();
 
-    // One pass: each element's record, accumulated into its part's summary; the overall summary
-    // is the parts' merged.
-    let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
-    let mut elements = Vec::with_capacity(model.elements.len());
-    let mut last: Option<(u64, usize)> = None;
-    let mut push = |e: &Element, quality: ElementQuality| {
-        let slot = match last {
-            Some((id, s)) if id == e.part => s,
-            _ => {
-                let s = part_slot.get(&e.part).copied().unwrap_or_default();
-                last = Some((e.part, s));
-                s
-            }
-        };
-        // MaterialProps::time_step with the part's wave speed looked up.
-        let wave_speed = wave_speeds
-            .get(slot)
-            .map_or(f64::NAN, |w| w[e.kind as usize]);
-        let record = ElementRecord {
-            id: e.id,
-            part: e.part,
-            kind: e.kind,
-            quality,
-            time_step: quality.characteristic_length / wave_speed,
-        };
-        if let Some(acc) = per_part.get_mut(slot) {
-            acc.add(&record, &options.thresholds);
-        }
-        elements.push(record);
+    // Chunks of elements, in parallel natively: each chunk's records and per-part accumulation;
+    // the parts' accumulations are the chunks' merged and the overall summary is the parts'
+    // merged. Merging does not depend on the order (extremes take the lowest id on ties, id lists
+    // are sorted when finished), so the report is the same however the elements are split.
+    let ctx = Chunk {
+        positions,
+        part_slot: &part_slot,
+        wave_speeds: &wave_speeds,
+        parts: part_ids.len(),
+        thresholds: &options.thresholds,
     };
-    // Runs of hexahedra go through the batched metrics, [`LANES`] at a time; other kinds one by one.
-    let mut lanes = HexLanes::new();
-    let mut batch = [ElementQuality::NAN; LANES];
-    let mut corners = [[0.0; 3]; 8];
-    let mut rest = model.elements.iter().zip(&topo.element_nodes).peekable();
-    while let Some((e, idx)) = rest.next() {
-        if e.kind == ElementKind::Hex8 {
-            let mut run = [e; LANES];
-            let mut n = 0;
-            let mut next = Some((e, idx));
-            while let Some((e, idx)) = next {
-                for (c, &i) in corners.iter_mut().zip(idx) {
-                    match positions.get(i as usize) {
-                        Some(&p) => *c = p,
-                        None => return Err(QualityError::NodeIndex { element: e.id }),
-                    }
-                }
-                lanes.set(n, &corners);
-                run[n] = e;
-                n += 1;
-                next = if n < LANES {
-                    rest.next_if(|(e, _)| e.kind == ElementKind::Hex8)
-                } else {
-                    None
-                };
-            }
-            lanes.qualities(&mut batch[..n]);
-            for (e, &quality) in run.iter().zip(&batch).take(n) {
-                push(e, quality);
-            }
-            continue;
+    // Each chunk writes its records in place (the placeholders are written in parallel too).
+    let placeholder = ElementRecord {
+        id: 0,
+        part: 0,
+        kind: ElementKind::Hex8,
+        quality: ElementQuality::NAN,
+        time_step: f64::NAN,
+    };
+    let n = model.elements.len();
+    let mut elements: Vec<ElementRecord> = Vec::with_capacity(n);
+    #[cfg(not(target_arch = "wasm32"))]
+    let done: Vec<ChunkResult> = {
+        use rayon::prelude::*;
+        elements.par_extend(rayon::iter::repeat_n(placeholder, n));
+        elements
+            .par_chunks_mut(chunk)
+            .zip(model.elements.par_chunks(chunk))
+            .zip(topo.element_nodes.par_chunks(chunk))
+            .map(|((out, e), idx)| ctx.run(e, idx, out))
+            .collect()
+    };
+    #[cfg(target_arch = "wasm32")]
+    let done: Vec<ChunkResult> = {
+        elements.resize(n, placeholder);
+        elements
+            .chunks_mut(chunk)
+            .zip(model.elements.chunks(chunk))
+            .zip(topo.element_nodes.chunks(chunk))
+            .map(|((out, e), idx)| ctx.run(e, idx, out))
+            .collect()
+    };
+    let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
+    // The first bad element in model order is the one reported.
+    for accs in done {
+        for (acc, c) in per_part.iter_mut().zip(&accs?) {
+            acc.merge(c);
         }
-        let n = e.kind.node_count();
-        let mut complete = true;
-        for (c, &i) in corners.iter_mut().zip(&idx[..n]) {
-            match positions.get(i as usize) {
-                Some(&p) => *c = p,
-                None => complete = false,
-            }
-        }
-        if !complete {
-            return Err(QualityError::NodeIndex { element: e.id });
-        }
-        push(e, element_quality(e.kind, &corners[..n])?);
     }
 
     let mut overall = Accumulator::default();
@@ -340,7 +326,7 @@ pub fn evaluate(
     }
     let mut overall = overall.finish();
     if options.histogram_bins > 0 {
-        histograms(&elements, &mut overall.metrics, options.histogram_bins);
+        histograms(&elements, &mut overall.metrics, options.histogram_bins, chunk);
     }
 
     let mut parts = Vec::new();
@@ -400,6 +386,112 @@ pub fn evaluate(
         solver_time_step,
         elements,
     })
+}
+
+/// Elements per parallel chunk (a multiple of [`LANES`]).
+const CHUNK: usize = 64 * LANES;
+
+type ChunkResult = Result<Vec<Accumulator>, QualityError>;
+
+/// What every chunk of [`evaluate`] reads.
+struct Chunk<'a> {
+    positions: &'a [[f64; 3]],
+    part_slot: &'a HashMap<u64, usize>,
+    /// Per part slot, the wave speed by element kind.
+    wave_speeds: &'a [[f64; ElementKind::ALL.len()]],
+    parts: usize,
+    thresholds: &'a Thresholds,
+}
+
+impl Chunk<'_> {
+    /// The records of `elements` (with their node indices `nodes`) into `out` (as long), and
+    /// their accumulation by part slot.
+    fn run(
+        &self,
+        elements: &[Element],
+        nodes: &[[u32; 8]],
+        out: &mut [ElementRecord],
+    ) -> ChunkResult {
+        let mut accs: Vec<Accumulator> = (0..self.parts).map(|_| Accumulator::default()).collect();
+        let mut records = out.iter_mut();
+        let mut last: Option<(u64, usize)> = None;
+        let mut push = |e: &Element, quality: ElementQuality| {
+            let slot = match last {
+                Some((id, s)) if id == e.part => s,
+                _ => {
+                    let s = self.part_slot.get(&e.part).copied().unwrap_or_default();
+                    last = Some((e.part, s));
+                    s
+                }
+            };
+            // MaterialProps::time_step with the part's wave speed looked up.
+            let wave_speed = self
+                .wave_speeds
+                .get(slot)
+                .map_or(f64::NAN, |w| w[e.kind as usize]);
+            let record = ElementRecord {
+                id: e.id,
+                part: e.part,
+                kind: e.kind,
+                quality,
+                time_step: quality.characteristic_length / wave_speed,
+            };
+            if let Some(acc) = accs.get_mut(slot) {
+                acc.add(&record, self.thresholds);
+            }
+            if let Some(slot) = records.next() {
+                *slot = record;
+            }
+        };
+        // Runs of hexahedra go through the batched metrics, [`LANES`] at a time; other kinds one
+        // by one.
+        let positions = self.positions;
+        let mut lanes = HexLanes::new();
+        let mut batch = [ElementQuality::NAN; LANES];
+        let mut corners = [[0.0; 3]; 8];
+        let mut rest = elements.iter().zip(nodes).peekable();
+        while let Some((e, idx)) = rest.next() {
+            if e.kind == ElementKind::Hex8 {
+                let mut run = [e; LANES];
+                let mut n = 0;
+                let mut next = Some((e, idx));
+                while let Some((e, idx)) = next {
+                    for (c, &i) in corners.iter_mut().zip(idx) {
+                        match positions.get(i as usize) {
+                            Some(&p) => *c = p,
+                            None => return Err(QualityError::NodeIndex { element: e.id }),
+                        }
+                    }
+                    lanes.set(n, &corners);
+                    run[n] = e;
+                    n += 1;
+                    next = if n < LANES {
+                        rest.next_if(|(e, _)| e.kind == ElementKind::Hex8)
+                    } else {
+                        None
+                    };
+                }
+                lanes.qualities(&mut batch[..n]);
+                for (e, &quality) in run.iter().zip(&batch).take(n) {
+                    push(e, quality);
+                }
+                continue;
+            }
+            let n = e.kind.node_count();
+            let mut complete = true;
+            for (c, &i) in corners.iter_mut().zip(&idx[..n]) {
+                match positions.get(i as usize) {
+                    Some(&p) => *c = p,
+                    None => complete = false,
+                }
+            }
+            if !complete {
+                return Err(QualityError::NodeIndex { element: e.id });
+            }
+            push(e, element_quality(e.kind, &corners[..n])?);
+        }
+        Ok(accs)
+    }
 }
 
 #[derive(Default)]
@@ -538,7 +630,7 @@ impl Accumulator {
 }
 
 /// Fill every metric's histogram in one pass over the elements.
-fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usize) {
+fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usize, chunk: usize) {
     // The metrics with values: index, low end and bins per unit (0 for a constant metric: every
     // value in bin 0), and where its bins start in `counts`.
     let ranges: Vec<(usize, f64, f64)> = metrics
@@ -554,21 +646,38 @@ fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usi
             Some((m, lo, scale))
         })
         .collect();
-    let mut counts = vec![0usize; ranges.len() * bins];
-    let last = bins as i64 - 1;
-    for r in elements.iter().filter(|r| !r.quality.degenerate) {
-        let values = r.values();
-        for (&(m, lo, scale), counts) in ranges.iter().zip(counts.chunks_exact_mut(bins)) {
-            let v = values.get(m).copied().unwrap_or(f64::NAN);
-            if v.is_finite() {
-                // Saturating: NaN (0 x inf) to bin 0, beyond the top to the last bin.
-                let bin = (((v - lo) * scale) as i64).clamp(0, last) as usize;
-                if let Some(slot) = counts.get_mut(bin) {
-                    *slot += 1;
+    let count = |records: &[ElementRecord]| {
+        let mut counts = vec![0usize; ranges.len() * bins];
+        let last = bins as i64 - 1;
+        for r in records.iter().filter(|r| !r.quality.degenerate) {
+            let values = r.values();
+            for (&(m, lo, scale), counts) in ranges.iter().zip(counts.chunks_exact_mut(bins)) {
+                let v = values.get(m).copied().unwrap_or(f64::NAN);
+                if v.is_finite() {
+                    // Saturating: NaN (0 x inf) to bin 0, beyond the top to the last bin.
+                    let bin = (((v - lo) * scale) as i64).clamp(0, last) as usize;
+                    if let Some(slot) = counts.get_mut(bin) {
+                        *slot += 1;
+                    }
                 }
             }
         }
-    }
+        counts
+    };
+    let add = |mut a: Vec<usize>, b: Vec<usize>| {
+        for (x, y) in a.iter_mut().zip(b) {
+            *x += y;
+        }
+        a
+    };
+    let zero = || vec![0usize; ranges.len() * bins];
+    #[cfg(not(target_arch = "wasm32"))]
+    let counts = {
+        use rayon::prelude::*;
+        elements.par_chunks(chunk).map(count).reduce(zero, add)
+    };
+    #[cfg(target_arch = "wasm32")]
+    let counts = elements.chunks(chunk).map(count).fold(zero(), add);
     let mut ranges = ranges.iter().zip(counts.chunks_exact(bins)).peekable();
     for (m, s) in metrics.iter_mut().enumerate() {
         s.histogram = match (ranges.next_if(|((i, _, _), _)| *i == m), s.max) {
@@ -659,6 +768,153 @@ mod tests {
         assert_eq!(merged.finish(), one.finish());
     }
 
+    /// A model of `n` hexahedra in runs of three parts, with a quad and a beam between them, every
+    /// tenth hex inverted, every seventeenth flattened, and many identical elements (ties).
+    fn mixed_model(n: usize) -> FeModel {
+        use crate::model::{Node, Part};
+        let cube: [[f64; 3]; 8] = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0],
+            [0.0, 1.0, 1.0],
+        ];
+        let mut nodes = Vec::new();
+        let mut elements = Vec::new();
+        for i in 0..n {
+            let base = nodes.len() as u64 + 1;
+            let mut p = cube;
+            // Four shapes repeat, so equal values occur in every chunk.
+            p[6][0] += 0.1 * (i % 4) as f64;
+            if i % 10 == 3 {
+                // Top and bottom swapped: inside out.
+                for k in 0..4 {
+                    p.swap(k, k + 4);
+                }
+            }
+            if i % 17 == 5 {
+                for c in p.iter_mut().skip(4) {
+                    c[2] = 0.0;
+                }
+            }
+            for (k, c) in p.iter().enumerate() {
+                nodes.push(Node {
+                    id: base + k as u64,
+                    pos: [c[0] + 2.0 * i as f64, c[1], c[2]],
+                });
+            }
+            // Ids not in element order, so that ties are broken by id, not by position.
+            let id = 1 + ((i * 7919) % n) as u64 * 3;
+            elements.push(Element {
+                id,
+                part: [1, 2, 3][(i / 37) % 3],
+                kind: ElementKind::Hex8,
+                nodes: std::array::from_fn(|k| base + k as u64),
+            });
+            if i % 101 == 50 {
+                elements.push(Element {
+                    id: id + 1,
+                    part: 2,
+                    kind: ElementKind::Quad4,
+                    nodes: [base, base + 1, base + 2, base + 3, 0, 0, 0, 0],
+                });
+                elements.push(Element {
+                    id: id + 2,
+                    part: 4,
+                    kind: ElementKind::Beam2,
+                    nodes: [base, base + 6, 0, 0, 0, 0, 0, 0],
+                });
+            }
+        }
+        let parts = (1..=4)
+            .map(|id| Part {
+                id,
+                title: format!("part {id}"),
+                material: 1,
+                ..Part::default()
+            })
+            .collect();
+        let materials = vec![crate::model::Material {
+            id: 1,
+            keyword: "*MAT_ELASTIC".into(),
+            title: None,
+            density: Some(1.0e-6),
+            youngs_modulus: Some(1.0),
+            poisson_ratio: Some(0.3),
+            text: String::new(),
+        }];
+        FeModel {
+            nodes,
+            elements,
+            parts,
+            materials,
+            ..FeModel::default()
+        }
+    }
+
+    #[test]
+    fn the_report_does_not_depend_on_the_chunks() {
+        let model = mixed_model(1000);
+        let topo = Topology::new(&model).expect("topology");
+        let positions = model.positions();
+        let options = QualityOptions::default();
+        let whole = evaluate_in_chunks(&model, &topo, &positions, &options, usize::MAX)
+            .expect("one chunk");
+        for chunk in [1, 7, 64, 100, 333] {
+            let split =
+                evaluate_in_chunks(&model, &topo, &positions, &options, chunk).expect("chunks");
+            // Debug text: NaN fields compare equal there.
+            assert_eq!(format!("{split:?}"), format!("{whole:?}"), "chunk {chunk}");
+        }
+        let report = evaluate(&model, &topo, &positions, &options).expect("report");
+        assert_eq!(format!("{report:?}"), format!("{whole:?}"));
+        // Against the elements one by one: extremes with the lowest id on ties, sorted lists.
+        let one_by_one: Vec<(u64, ElementQuality)> = model
+            .elements
+            .iter()
+            .map(|e| {
+                let p: Vec<[f64; 3]> = e
+                    .node_ids()
+                    .iter()
+                    .map(|id| positions[(*id - 1) as usize])
+                    .collect();
+                (e.id, element_quality(e.kind, &p).expect("corners"))
+            })
+            .collect();
+        let min = one_by_one
+            .iter()
+            .filter(|(_, q)| !q.degenerate && q.scaled_jacobian.is_finite())
+            .map(|&(id, q)| (q.scaled_jacobian, id))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+            .expect("a minimum");
+        let stats = whole.overall.stats(Metric::ScaledJacobian).expect("stats");
+        assert_eq!(stats.min.map(|m| (m.value, m.element)), Some(min));
+        let mut inverted: Vec<u64> = one_by_one
+            .iter()
+            .filter(|(_, q)| !q.degenerate && q.is_inverted())
+            .map(|&(id, _)| id)
+            .collect();
+        inverted.sort_unstable();
+        assert!(inverted.len() > 50, "{} inverted, {} degenerate", inverted.len(), whole.overall.degenerate.len());
+        assert_eq!(whole.overall.inverted, inverted);
+        assert_eq!(whole.elements.len(), model.elements.len());
+        for (r, (id, q)) in whole.elements.iter().zip(&one_by_one) {
+            assert_eq!(r.id, *id);
+            assert_eq!(format!("{:?}", r.quality), format!("{q:?}"));
+        }
+        let counts = |m: Metric| {
+            whole
+                .overall
+                .stats(m)
+                .and_then(|s| s.histogram.as_ref())
+                .map(|h| h.counts.iter().sum::<usize>())
+        };
+        assert_eq!(counts(Metric::ScaledJacobian), Some(stats.count));
+    }
+
     #[test]
     fn values_follow_metric_order() {
         let quality = element_quality(
@@ -704,7 +960,7 @@ mod tests {
             acc.add(r, &Thresholds::default());
         }
         let mut summary = acc.finish();
-        histograms(&records, &mut summary.metrics, 4);
+        histograms(&records, &mut summary.metrics, 4, 2);
         let measure = summary.stats(Metric::Measure).expect("stats");
         assert_eq!(
             measure.min.map(|e| e.element),
