@@ -631,32 +631,34 @@ impl Accumulator {
 
 /// Fill every metric's histogram in one pass over the elements.
 fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usize, chunk: usize) {
-    // The metrics with values: index, low end and bins per unit (0 for a constant metric: every
-    // value in bin 0), and where its bins start in `counts`.
-    let ranges: Vec<(usize, f64, f64)> = metrics
-        .iter()
-        .enumerate()
-        .filter_map(|(m, s)| {
-            let (lo, hi) = (s.min?.value, s.max?.value);
-            let scale = if hi > lo {
-                bins as f64 / (hi - lo)
+    const M: usize = Metric::ALL.len();
+    // Per metric with values: the low end and bins per unit (0 for a constant metric: every value
+    // in bin 0); `scale` stays NaN for a metric without values.
+    let mut lo = [0.0; M];
+    let mut scale = [f64::NAN; M];
+    for ((s, lo), scale) in metrics.iter().zip(&mut lo).zip(&mut scale) {
+        if let (Some(min), Some(max)) = (s.min, s.max) {
+            *lo = min.value;
+            *scale = if max.value > min.value {
+                bins as f64 / (max.value - min.value)
             } else {
                 0.0
             };
-            Some((m, lo, scale))
-        })
-        .collect();
+        }
+    }
+    let top = (bins - 1) as f64;
+    // Counts by metric, then bin.
     let count = |records: &[ElementRecord]| {
-        let mut counts = vec![0usize; ranges.len() * bins];
-        let last = bins as i64 - 1;
+        let mut counts = vec![0usize; M * bins];
         for r in records.iter().filter(|r| !r.quality.degenerate) {
             let values = r.values();
-            for (&(m, lo, scale), counts) in ranges.iter().zip(counts.chunks_exact_mut(bins)) {
-                let v = values.get(m).copied().unwrap_or(f64::NAN);
-                if v.is_finite() {
-                    // Saturating: NaN (0 x inf) to bin 0, beyond the top to the last bin.
-                    let bin = (((v - lo) * scale) as i64).clamp(0, last) as usize;
-                    if let Some(slot) = counts.get_mut(bin) {
+            for m in 0..M {
+                let v = values[m];
+                // A metric's values are at least its minimum; NaN (0 x inf) goes to bin 0 and
+                // beyond the top to the last bin.
+                if v.is_finite() && !scale[m].is_nan() {
+                    let bin = ((v - lo[m]) * scale[m]).max(0.0).min(top) as u32 as usize;
+                    if let Some(slot) = counts.get_mut(m * bins + bin) {
                         *slot += 1;
                     }
                 }
@@ -670,7 +672,7 @@ fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usi
         }
         a
     };
-    let zero = || vec![0usize; ranges.len() * bins];
+    let zero = || vec![0usize; M * bins];
     #[cfg(not(target_arch = "wasm32"))]
     let counts = {
         use rayon::prelude::*;
@@ -678,10 +680,9 @@ fn histograms(elements: &[ElementRecord], metrics: &mut [MetricStats], bins: usi
     };
     #[cfg(target_arch = "wasm32")]
     let counts = elements.chunks(chunk).map(count).fold(zero(), add);
-    let mut ranges = ranges.iter().zip(counts.chunks_exact(bins)).peekable();
-    for (m, s) in metrics.iter_mut().enumerate() {
-        s.histogram = match (ranges.next_if(|((i, _, _), _)| *i == m), s.max) {
-            (Some((&(_, lo, _), counts)), Some(max)) => Some(Histogram {
+    for ((s, counts), &lo) in metrics.iter_mut().zip(counts.chunks_exact(bins)).zip(&lo) {
+        s.histogram = match (s.min, s.max) {
+            (Some(_), Some(max)) => Some(Histogram {
                 lo,
                 hi: max.value,
                 counts: counts.to_vec(),
