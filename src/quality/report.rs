@@ -326,7 +326,12 @@ fn evaluate_in_chunks(
     }
     let mut overall = overall.finish();
     if options.histogram_bins > 0 {
-        histograms(&elements, &mut overall.metrics, options.histogram_bins, chunk);
+        histograms(
+            &elements,
+            &mut overall.metrics,
+            options.histogram_bins,
+            chunk,
+        );
     }
 
     let mut parts = Vec::new();
@@ -862,8 +867,8 @@ mod tests {
         let topo = Topology::new(&model).expect("topology");
         let positions = model.positions();
         let options = QualityOptions::default();
-        let whole = evaluate_in_chunks(&model, &topo, &positions, &options, usize::MAX)
-            .expect("one chunk");
+        let whole =
+            evaluate_in_chunks(&model, &topo, &positions, &options, usize::MAX).expect("one chunk");
         for chunk in [1, 7, 64, 100, 333] {
             let split =
                 evaluate_in_chunks(&model, &topo, &positions, &options, chunk).expect("chunks");
@@ -899,7 +904,12 @@ mod tests {
             .map(|&(id, _)| id)
             .collect();
         inverted.sort_unstable();
-        assert!(inverted.len() > 50, "{} inverted, {} degenerate", inverted.len(), whole.overall.degenerate.len());
+        assert!(
+            inverted.len() > 50,
+            "{} inverted, {} degenerate",
+            inverted.len(),
+            whole.overall.degenerate.len()
+        );
         assert_eq!(whole.overall.inverted, inverted);
         assert_eq!(whole.elements.len(), model.elements.len());
         for (r, (id, q)) in whole.elements.iter().zip(&one_by_one) {
