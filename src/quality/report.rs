@@ -281,37 +281,35 @@ fn evaluate_in_chunks(
         parts: part_ids.len(),
         thresholds: &options.thresholds,
     };
-    // Each chunk writes its records in place (the placeholders are written in parallel too).
-    let placeholder = ElementRecord {
-        id: 0,
-        part: 0,
-        kind: ElementKind::Hex8,
-        quality: ElementQuality::NAN,
-        time_step: f64::NAN,
-    };
     let n = model.elements.len();
     let mut elements: Vec<ElementRecord> = Vec::with_capacity(n);
+    // Natively each chunk writes its records in place (the placeholders are written in parallel
+    // too); in wasm the chunks run in turn and append theirs.
     #[cfg(not(target_arch = "wasm32"))]
     let done: Vec<ChunkResult> = {
         use rayon::prelude::*;
+        let placeholder = ElementRecord {
+            id: 0,
+            part: 0,
+            kind: ElementKind::Hex8,
+            quality: ElementQuality::NAN,
+            time_step: f64::NAN,
+        };
         elements.par_extend(rayon::iter::repeat_n(placeholder, n));
         elements
             .par_chunks_mut(chunk)
             .zip(model.elements.par_chunks(chunk))
             .zip(topo.element_nodes.par_chunks(chunk))
-            .map(|((out, e), idx)| ctx.run(e, idx, out))
+            .map(|((out, e), idx)| ctx.run(e, idx, &mut out.iter_mut()))
             .collect()
     };
     #[cfg(target_arch = "wasm32")]
-    let done: Vec<ChunkResult> = {
-        elements.resize(n, placeholder);
-        elements
-            .chunks_mut(chunk)
-            .zip(model.elements.chunks(chunk))
-            .zip(topo.element_nodes.chunks(chunk))
-            .map(|((out, e), idx)| ctx.run(e, idx, out))
-            .collect()
-    };
+    let done: Vec<ChunkResult> = model
+        .elements
+        .chunks(chunk)
+        .zip(topo.element_nodes.chunks(chunk))
+        .map(|(e, idx)| ctx.run(e, idx, &mut elements))
+        .collect();
     let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
     // The first bad element in model order is the one reported.
     for accs in done {
@@ -398,6 +396,29 @@ const CHUNK: usize = 64 * LANES;
 
 type ChunkResult = Result<Vec<Accumulator>, QualityError>;
 
+/// Where a chunk's records go.
+trait Sink {
+    fn put(&mut self, record: ElementRecord);
+}
+
+/// The chunk's slots of the records, in order.
+impl Sink for std::slice::IterMut<'_, ElementRecord> {
+    #[inline(always)]
+    fn put(&mut self, record: ElementRecord) {
+        if let Some(slot) = self.next() {
+            *slot = record;
+        }
+    }
+}
+
+/// Appended.
+impl Sink for Vec<ElementRecord> {
+    #[inline(always)]
+    fn put(&mut self, record: ElementRecord) {
+        self.push(record);
+    }
+}
+
 /// What every chunk of [`evaluate`] reads.
 struct Chunk<'a> {
     positions: &'a [[f64; 3]],
@@ -409,16 +430,10 @@ struct Chunk<'a> {
 }
 
 impl Chunk<'_> {
-    /// The records of `elements` (with their node indices `nodes`) into `out` (as long), and
-    /// their accumulation by part slot.
-    fn run(
-        &self,
-        elements: &[Element],
-        nodes: &[[u32; 8]],
-        out: &mut [ElementRecord],
-    ) -> ChunkResult {
+    /// The records of `elements` (with their node indices `nodes`) into `out`, and their
+    /// accumulation by part slot.
+    fn run(&self, elements: &[Element], nodes: &[[u32; 8]], out: &mut impl Sink) -> ChunkResult {
         let mut accs: Vec<Accumulator> = (0..self.parts).map(|_| Accumulator::default()).collect();
-        let mut records = out.iter_mut();
         let mut last: Option<(u64, usize)> = None;
         let mut push = |e: &Element, quality: ElementQuality| {
             let slot = match last {
@@ -444,9 +459,7 @@ impl Chunk<'_> {
             if let Some(acc) = accs.get_mut(slot) {
                 acc.add(&record, self.thresholds);
             }
-            if let Some(slot) = records.next() {
-                *slot = record;
-            }
+            out.put(record);
         };
         // Runs of hexahedra go through the batched metrics, [`LANES`] at a time; other kinds one
         // by one.
