@@ -11,6 +11,20 @@ pub mod vec3;
 pub use topology::{Topology, TopologyError};
 pub use validate::{measure, Finding, FindingKind, ValidationReport};
 
+/// The unit cube as a hexahedron in LS-DYNA node order (the bottom face anticlockwise seen from
+/// above, then the top face above it): the unit tests' reference element.
+#[cfg(test)]
+pub(crate) const UNIT_HEX: [vec3::V3; 8] = [
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [1.0, 0.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [0.0, 1.0, 1.0],
+];
+
 use serde::{Deserialize, Serialize};
 
 /// A node: its id and its position in millimetres.

@@ -307,16 +307,7 @@ impl FeModel {
 mod tests {
     use super::*;
 
-    const CUBE: [V3; 8] = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [0.0, 0.0, 1.0],
-        [1.0, 0.0, 1.0],
-        [1.0, 1.0, 1.0],
-        [0.0, 1.0, 1.0],
-    ];
+    const CUBE: [V3; 8] = crate::model::UNIT_HEX;
 
     #[test]
     fn unit_solids_have_known_volumes() {

@@ -678,16 +678,7 @@ mod tests {
 
     #[test]
     fn applicability_matches_the_values() {
-        let cube: [V3; 8] = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [1.0, 0.0, 1.0],
-            [1.0, 1.0, 1.0],
-            [0.0, 1.0, 1.0],
-        ];
+        let cube: [V3; 8] = crate::model::UNIT_HEX;
         let cases: [(ElementKind, &[V3]); 6] = [
             (ElementKind::Hex8, &cube),
             (

@@ -791,16 +791,7 @@ mod tests {
     /// tenth hex inverted, every seventeenth flattened, and many identical elements (ties).
     fn mixed_model(n: usize) -> FeModel {
         use crate::model::{Node, Part};
-        let cube: [[f64; 3]; 8] = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [1.0, 0.0, 1.0],
-            [1.0, 1.0, 1.0],
-            [0.0, 1.0, 1.0],
-        ];
+        let cube = crate::model::UNIT_HEX;
         let mut nodes = Vec::new();
         let mut elements = Vec::new();
         for i in 0..n {

@@ -324,16 +324,7 @@ mod tests {
         }
     }
 
-    const CUBE: [V3; 8] = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [0.0, 0.0, 1.0],
-        [1.0, 0.0, 1.0],
-        [1.0, 1.0, 1.0],
-        [0.0, 1.0, 1.0],
-    ];
+    const CUBE: [V3; 8] = crate::model::UNIT_HEX;
 
     #[test]
     fn every_solid_kind_encloses_its_volume_outward() {
