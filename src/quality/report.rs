@@ -278,7 +278,6 @@ fn evaluate_in_chunks(
         positions,
         part_slot: &part_slot,
         wave_speeds: &wave_speeds,
-        parts: part_ids.len(),
         thresholds: &options.thresholds,
     };
     let n = model.elements.len();
@@ -313,8 +312,10 @@ fn evaluate_in_chunks(
     let mut per_part: Vec<Accumulator> = part_ids.iter().map(|_| Accumulator::default()).collect();
     // The first bad element in model order is the one reported.
     for accs in done {
-        for (acc, c) in per_part.iter_mut().zip(&accs?) {
-            acc.merge(c);
+        for (slot, c) in &accs? {
+            if let Some(acc) = per_part.get_mut(*slot) {
+                acc.merge(c);
+            }
         }
     }
 
@@ -394,7 +395,10 @@ fn evaluate_in_chunks(
 /// Elements per parallel chunk (a multiple of [`LANES`]).
 const CHUNK: usize = 64 * LANES;
 
-type ChunkResult = Result<Vec<Accumulator>, QualityError>;
+/// A chunk's accumulations, each with its part slot: only the parts the chunk holds (elements
+/// come in runs of one part, so they are few; a model with thousands of parts would otherwise
+/// hold an accumulator per part and chunk).
+type ChunkResult = Result<Vec<(usize, Accumulator)>, QualityError>;
 
 /// Where a chunk's records go.
 trait Sink {
@@ -425,7 +429,6 @@ struct Chunk<'a> {
     part_slot: &'a HashMap<u64, usize>,
     /// Per part slot, the wave speed by element kind.
     wave_speeds: &'a [[f64; ElementKind::ALL.len()]],
-    parts: usize,
     thresholds: &'a Thresholds,
 }
 
@@ -433,15 +436,21 @@ impl Chunk<'_> {
     /// The records of `elements` (with their node indices `nodes`) into `out`, and their
     /// accumulation by part slot.
     fn run(&self, elements: &[Element], nodes: &[[u32; 8]], out: &mut impl Sink) -> ChunkResult {
-        let mut accs: Vec<Accumulator> = (0..self.parts).map(|_| Accumulator::default()).collect();
-        let mut last: Option<(u64, usize)> = None;
+        let mut accs: Vec<(usize, Accumulator)> = Vec::new();
+        // Where each part slot's accumulation is in `accs`.
+        let mut at: HashMap<usize, usize> = HashMap::new();
+        let mut last: Option<(u64, usize, usize)> = None;
         let mut push = |e: &Element, quality: ElementQuality| {
-            let slot = match last {
-                Some((id, s)) if id == e.part => s,
+            let (slot, k) = match last {
+                Some((id, slot, k)) if id == e.part => (slot, k),
                 _ => {
-                    let s = self.part_slot.get(&e.part).copied().unwrap_or_default();
-                    last = Some((e.part, s));
-                    s
+                    let slot = self.part_slot.get(&e.part).copied().unwrap_or_default();
+                    let k = *at.entry(slot).or_insert_with(|| {
+                        accs.push((slot, Accumulator::default()));
+                        accs.len() - 1
+                    });
+                    last = Some((e.part, slot, k));
+                    (slot, k)
                 }
             };
             // MaterialProps::time_step with the part's wave speed looked up.
@@ -456,7 +465,7 @@ impl Chunk<'_> {
                 quality,
                 time_step: quality.characteristic_length / wave_speed,
             };
-            if let Some(acc) = accs.get_mut(slot) {
+            if let Some((_, acc)) = accs.get_mut(k) {
                 acc.add(&record, self.thresholds);
             }
             out.put(record);
