@@ -1,7 +1,8 @@
 //! Full quality evaluation of a generated 150k-element hex model (structured 50 x 50 x 60 grid of
 //! 2 mm cells with seeded jitter), natively. Prints ms per evaluation: the element metrics on one
 //! core, batched (`hex_qualities`) and one by one (`element_quality`), and the full report on
-//! every core (`evaluate` splits the elements into chunks with rayon) and on one.
+//! every core (`evaluate` splits the elements into chunks with rayon) and on one, and on every core
+//! for the same grid split into 2,000 parts.
 //!
 //!     cargo bench --bench quality [-- RUNS]
 //!
@@ -25,7 +26,9 @@ impl Rng {
     }
 }
 
-fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeModel {
+/// The grid's elements fall into `parts` runs of consecutive elements, one part each, with four
+/// materials among the parts.
+fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64, parts: usize) -> FeModel {
     let mut rng = Rng(seed);
     let id = |i: usize, j: usize, k: usize| (1 + i + (nx + 1) * (j + (ny + 1) * k)) as u64;
     let mut nodes = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
@@ -57,7 +60,7 @@ fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeMo
                     id(i + 1, j + 1, k + 1),
                     id(i, j + 1, k + 1),
                 ];
-                let part = 1 + (k * 4 / nz) as u64;
+                let part = 1 + (elements.len() * parts / (nx * ny * nz)) as u64;
                 elements.push(Element {
                     id: elements.len() as u64 + 1,
                     part,
@@ -67,12 +70,12 @@ fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeMo
             }
         }
     }
-    let parts = (1..=4)
+    let parts = (1..=parts as u64)
         .map(|id| Part {
             id,
             title: format!("block {id}"),
             kind: PartKind::Flesh,
-            material: id,
+            material: 1 + (id - 1) % 4,
             ..Part::default()
         })
         .collect();
@@ -97,7 +100,7 @@ fn grid(nx: usize, ny: usize, nz: usize, h: f64, jitter: f64, seed: u64) -> FeMo
 }
 
 fn main() {
-    let model = grid(50, 50, 60, 2.0, 0.4, 0x5eed_2026);
+    let model = grid(50, 50, 60, 2.0, 0.4, 0x5eed_2026, 4);
     let topo = Topology::new(&model).expect("generated topology");
     let positions = model.positions();
     let options = QualityOptions::default();
@@ -161,6 +164,16 @@ fn main() {
         runs,
         &mut || {
             black_box(evaluate(&model, &topo, &positions, &options).expect("report"));
+        },
+    );
+    // As many parts as a full human body model (THUMS, GHBMC: 1,000-2,000).
+    let many = grid(50, 50, 60, 2.0, 0.4, 0x5eed_2026, 2000);
+    let many_topo = Topology::new(&many).expect("generated topology");
+    time(
+        &format!("full report, 2,000 parts (evaluate, {threads} threads)"),
+        runs,
+        &mut || {
+            black_box(evaluate(&many, &many_topo, &positions, &options).expect("report"));
         },
     );
     let one = rayon::ThreadPoolBuilder::new()

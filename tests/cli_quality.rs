@@ -1,5 +1,7 @@
 //! `repose quality` and `repose sweep` end to end.
 
+mod common;
+
 use std::process::{Command, Output};
 
 use repose::io::keyword::write_deck;
@@ -15,16 +17,7 @@ fn repose(args: &[&str]) -> Output {
 }
 
 fn one_cube() -> FeModel {
-    let corners = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [0.0, 0.0, 1.0],
-        [1.0, 0.0, 1.0],
-        [1.0, 1.0, 1.0],
-        [0.0, 1.0, 1.0],
-    ];
+    let corners = common::UNIT_HEX;
     FeModel {
         nodes: corners
             .iter()

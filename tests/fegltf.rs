@@ -1,5 +1,7 @@
 //! FE-glTF: lossless round trips, the display surface, glTF conformance and hostile input.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -13,16 +15,7 @@ use serde_json::{json, Value};
 
 // ---------------------------------------------------------------- models
 
-const CUBE: [[f64; 3]; 8] = [
-    [0.0, 0.0, 0.0],
-    [1.0, 0.0, 0.0],
-    [1.0, 1.0, 0.0],
-    [0.0, 1.0, 0.0],
-    [0.0, 0.0, 1.0],
-    [1.0, 0.0, 1.0],
-    [1.0, 1.0, 1.0],
-    [0.0, 1.0, 1.0],
-];
+const CUBE: [[f64; 3]; 8] = common::UNIT_HEX;
 
 fn element(id: u64, part: u64, kind: ElementKind, ids: &[u64]) -> Element {
     let mut nodes = [0u64; 8];

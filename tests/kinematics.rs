@@ -3,6 +3,8 @@
 //! landmark of `docs/binding.md`, mirror-symmetric, plus a little soft tissue that belongs to no
 //! segment.
 
+mod common;
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -187,16 +189,7 @@ fn add_node(model: &mut FeModel, p: [f64; 3]) -> u64 {
 
 /// A small hex with its first corner at `o`; returns its node ids.
 fn hex(model: &mut FeModel, part: u64, o: [f64; 3]) -> [u64; 8] {
-    let corners = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [0.0, 0.0, 1.0],
-        [1.0, 0.0, 1.0],
-        [1.0, 1.0, 1.0],
-        [0.0, 1.0, 1.0],
-    ];
+    let corners = common::UNIT_HEX;
     let ids = corners.map(|c| add_node(model, [0, 1, 2].map(|a| o[a] + HEX * c[a])));
     let id = model.elements.len() as u64 + 1;
     model.elements.push(Element {

@@ -1,5 +1,7 @@
 //! Mesh quality and time step against hand-computed answers, VTK's values and invariances.
 
+mod common;
+
 use proptest::prelude::*;
 use repose::model::{Element, ElementKind, FeModel, Material, Node, Part, PartKind, Topology};
 use repose::quality::{
@@ -9,16 +11,7 @@ use repose::quality::{
 
 type V3 = [f64; 3];
 
-const CUBE: [V3; 8] = [
-    [0.0, 0.0, 0.0],
-    [1.0, 0.0, 0.0],
-    [1.0, 1.0, 0.0],
-    [0.0, 1.0, 0.0],
-    [0.0, 0.0, 1.0],
-    [1.0, 0.0, 1.0],
-    [1.0, 1.0, 1.0],
-    [0.0, 1.0, 1.0],
-];
+const CUBE: [V3; 8] = common::UNIT_HEX;
 const SQUARE: [V3; 4] = [
     [0.0, 0.0, 0.0],
     [1.0, 0.0, 0.0],

@@ -1,4 +1,5 @@
-//! What several test files share: the Anny data the reference body is built from.
+//! What several test files share: the Anny data the reference body is built from, and the unit
+//! hexahedron.
 //!
 //! It lives in the cache of `scripts/fetch-anny.sh` (`$REPOSE_CACHE`, else `$XDG_CACHE_HOME/repose`,
 //! else `~/.cache/repose`). When it is missing the script runs (it downloads from PyPI) and the test
@@ -8,6 +9,19 @@
 
 use std::path::PathBuf;
 use std::process::Command;
+
+/// The unit cube as a hexahedron in LS-DYNA node order (the bottom face anticlockwise seen from
+/// above, then the top face above it).
+pub const UNIT_HEX: [[f64; 3]; 8] = [
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [1.0, 0.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [0.0, 1.0, 1.0],
+];
 
 pub const OBJ: &str = "anny/data/topology/notoes.obj";
 pub const RIG: &str = "anny/data/mpfb2/rigs/standard/rig.default.json";
