@@ -9,7 +9,7 @@ use super::hex_batch::{HexLanes, LANES};
 use super::metrics::{element_quality, ElementQuality, Metric};
 use super::timestep::{DefaultReason, MaterialProps, PartMaterial};
 use super::QualityError;
-use crate::model::{Element, ElementKind, FeModel, PartKind, Topology};
+use crate::model::{Element, ElementKind, FeModel, Material, Part, PartKind, Topology};
 
 /// Limits beyond which an element counts as poor (pre-processor convention).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -260,9 +260,21 @@ fn evaluate_in_chunks(
         .enumerate()
         .map(|(i, &id)| (id, i))
         .collect();
+    // Parts and materials by id, the first of each id as `FeModel::part` and `material` find it
+    // (a body model has thousands of each: one search per part would be quadratic).
+    let mut part_of: HashMap<u64, &Part> = HashMap::with_capacity(model.parts.len());
+    for p in &model.parts {
+        part_of.entry(p.id).or_insert(p);
+    }
+    let mut material_of: HashMap<u64, &Material> = HashMap::with_capacity(model.materials.len());
+    for m in &model.materials {
+        material_of.entry(m.id).or_insert(m);
+    }
     let materials: Vec<PartMaterial> = part_ids
         .iter()
-        .map(|&id| PartMaterial::resolve(model, id))
+        .map(|id| {
+            PartMaterial::resolve_from(part_of.get(id).copied(), |m| material_of.get(&m).copied())
+        })
         .collect();
     // Each part's wave speed by element kind (NaN for rigid parts, so that their time step is NaN).
     let wave_speeds: Vec<[f64; ElementKind::ALL.len()]> = materials
@@ -337,7 +349,7 @@ fn evaluate_in_chunks(
     let mut parts_with_default_material = Vec::new();
     let mut rigid_parts = Vec::new();
     for ((&id, material), acc) in part_ids.iter().zip(materials).zip(per_part) {
-        let part = model.part(id);
+        let part = part_of.get(&id).copied();
         let material = match material {
             PartMaterial::Own(props) => MaterialSource::Own {
                 material: part.map_or(0, |p| p.material),

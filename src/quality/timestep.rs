@@ -13,7 +13,7 @@
 
 use serde::Serialize;
 
-use crate::model::{ElementKind, FeModel, PartKind};
+use crate::model::{ElementKind, FeModel, Material, Part, PartKind};
 
 /// The properties the time step needs (density kg/mm^3, Young's modulus GPa in mm-ms-kg-kN).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -104,14 +104,22 @@ pub enum PartMaterial {
 impl PartMaterial {
     /// Resolve the material of part `part_id`.
     pub fn resolve(model: &FeModel, part_id: u64) -> PartMaterial {
-        let Some(part) = model.part(part_id) else {
+        Self::resolve_from(model.part(part_id), |id| model.material(id))
+    }
+
+    /// Resolve the material of `part` (None: not defined), its material found by `material`.
+    pub(crate) fn resolve_from<'m>(
+        part: Option<&Part>,
+        material: impl Fn(u64) -> Option<&'m Material>,
+    ) -> PartMaterial {
+        let Some(part) = part else {
             return Self::typical(PartKind::Other, DefaultReason::PartNotDefined);
         };
         let typical = |reason| Self::typical(part.kind, reason);
         if part.material == 0 {
             return typical(DefaultReason::NoMaterialAssigned);
         }
-        let Some(m) = model.material(part.material) else {
+        let Some(m) = material(part.material) else {
             return typical(DefaultReason::MaterialNotFound {
                 material: part.material,
             });
