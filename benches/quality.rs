@@ -166,7 +166,8 @@ fn main() {
             black_box(evaluate(&model, &topo, &positions, &options).expect("report"));
         },
     );
-    // As many parts as a full human body model (THUMS, GHBMC: 1,000-2,000).
+    // As many parts as a full human body model (THUMS, GHBMC: 1,000-2,000); the same nodes, so
+    // the same positions.
     let many = grid(50, 50, 60, 2.0, 0.4, 0x5eed_2026, 2000);
     let many_topo = Topology::new(&many).expect("generated topology");
     time(
