@@ -122,6 +122,84 @@ fn deck_to_deck_is_byte_identical_file_by_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A bad smoothing flag is refused before the model is read: with no model named and an empty
+/// cache, the message is the flag's, not the missing Anny data's (before, `pose --tries 0` first
+/// built the default body, 20 s, and then refused the flag).
+#[test]
+fn smoothing_flags_are_checked_before_the_model_is_loaded() {
+    let dir = temp_dir("flags");
+    let out = dir.join("x.k");
+    let json = dir.join("x.json");
+    let cases: [(Vec<&str>, &str); 5] = [
+        (
+            vec![
+                "pose",
+                "--set",
+                "knee_r.flexion=30",
+                "--untangle",
+                "--tries",
+                "0",
+            ],
+            "--tries 0",
+        ),
+        (
+            vec!["pose", "--set", "knee_r.flexion=30", "--stepped", "0"],
+            "--stepped 0",
+        ),
+        (
+            vec![
+                "pose",
+                "--set",
+                "knee_r.flexion=30",
+                "--control-points",
+                "3",
+            ],
+            "--control-points 3",
+        ),
+        (
+            vec![
+                "sweep",
+                "--motion",
+                "knee_r.flexion",
+                "--from",
+                "0",
+                "--to",
+                "40",
+                "--step",
+                "10",
+                "--control-points",
+                "3",
+            ],
+            "--control-points 3",
+        ),
+        (
+            vec!["explain", "--joint", "knee_r", "--control-points", "3"],
+            "--control-points 3",
+        ),
+    ];
+    for (mut args, expect) in cases {
+        match args[0] {
+            "pose" => args.extend(["-o", s(&out)]),
+            "explain" => args.extend(["-o", s(&json)]),
+            _ => {}
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_repose"))
+            .args(&args)
+            .env("REPOSE_CACHE", dir.join("empty-cache"))
+            .output()
+            .expect("runs");
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(expect), "{args:?}: {err}");
+        assert_eq!(
+            err.trim().lines().count(),
+            1,
+            "{args:?}: one message: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bad_input_gives_one_clear_message_and_a_nonzero_exit() {
     let dir = temp_dir("bad");

@@ -245,6 +245,16 @@ pub fn setup(model: Option<&Path>, binding: Option<&Path>) -> Result<Setup> {
 pub fn pose(args: PoseArgs) -> Result<()> {
     let cat = catalog()?;
     let posture = posture_of(&cat, args.posture.as_deref(), &args.set, args.mirror)?;
+    // The flags are checked before the model is loaded (the default one may be built first).
+    let smoothing = if args.rigid_only {
+        None
+    } else {
+        Some((
+            args.smoothing.options()?,
+            args.steps.max_step()?,
+            args.steps.refine()?,
+        ))
+    };
     let Setup {
         loaded,
         binding,
@@ -279,17 +289,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         Blend::Kriging
     };
     let mut untangle_with = None;
-    let (after, how, bone) = if args.rigid_only {
-        let pose = skeleton.forward(&posture)?;
-        (
-            apply_rigid(&before, &nodes, &skeleton, &pose),
-            "rigidly (bones only)".to_string(),
-            bone_segments(&loaded.model, &nodes, &skeleton).0,
-        )
-    } else {
-        let options = args.smoothing.options()?;
-        let max_step = args.steps.max_step()?;
-        let refine = args.steps.refine()?;
+    let (after, how, bone) = if let Some((options, max_step, refine)) = smoothing {
         let positioner = positioner_of(&cat, &loaded, &binding, &model_path, &options)?;
         let mut steps = max_step.map_or(1, |d| steps_for(&posture, d));
         let positions = if args.steps.untangle {
@@ -320,6 +320,13 @@ pub fn pose(args: PoseArgs) -> Result<()> {
                 if steps > 1 { format!(", in {steps} steps") } else { String::new() }
             ),
             positioner.bone,
+        )
+    } else {
+        let pose = skeleton.forward(&posture)?;
+        (
+            apply_rigid(&before, &nodes, &skeleton, &pose),
+            "rigidly (bones only)".to_string(),
+            bone_segments(&loaded.model, &nodes, &skeleton).0,
         )
     };
     let mut after = after;
@@ -442,17 +449,12 @@ pub fn prepare(
         );
     }
     let cat = catalog()?;
+    let options = smoothing.options()?;
     let s = setup(model, binding)?;
     let started = std::time::Instant::now();
     let mut loaded = s.loaded;
     loaded.prepared = None;
-    let p = positioner_of(
-        &cat,
-        &loaded,
-        &s.binding,
-        &s.model_path,
-        &smoothing.options()?,
-    )?;
+    let p = positioner_of(&cat, &loaded, &s.binding, &s.model_path, &options)?;
     let secs = started.elapsed().as_secs_f64();
     let mut attachments = repose::io::fegltf::Attachments::new();
     attachments.insert("binding".into(), s.binding.to_value());
@@ -532,8 +534,8 @@ pub struct ExplainArgs {
 pub fn explain(args: ExplainArgs) -> Result<()> {
     let cat = catalog()?;
     let posture = posture_of(&cat, args.posture.as_deref(), &args.set, false)?;
-    let s = setup(args.model.as_deref(), args.binding.as_deref())?;
     let options = args.smoothing.options()?;
+    let s = setup(args.model.as_deref(), args.binding.as_deref())?;
     let positioner = Positioner::prepare(&cat, &s.loaded.model, &s.binding, &options)
         .with_context(|| {
             format!(

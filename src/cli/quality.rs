@@ -156,29 +156,17 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             args.motion
         );
     }
+    // The flags are checked before the model is loaded (the default one may be built first).
+    let smoothing = if args.rigid_only {
+        None
+    } else {
+        Some((args.smoothing.options()?, args.steps.max_step()?))
+    };
     let s = super::pose::setup(args.model.as_deref(), args.binding.as_deref())?;
     let model = &s.loaded.model;
     let topo = Topology::new(model).context("cannot resolve the model's connectivity")?;
     let options = QualityOptions::default();
-    let pose: PoseFn = if args.rigid_only {
-        let skeleton =
-            Skeleton::on_model(&cat, model, &s.binding).with_context(|| s.source.clone())?;
-        let nodes = s
-            .binding
-            .segment_nodes(model)
-            .with_context(|| s.source.clone())?;
-        let before = model.positions();
-        Box::new(move |p| {
-            Ok(apply_rigid(
-                &before,
-                &nodes,
-                &skeleton,
-                &skeleton.forward(p)?,
-            ))
-        })
-    } else {
-        let options = args.smoothing.options()?;
-        let max_step = args.steps.max_step()?;
+    let pose: PoseFn = if let Some((options, max_step)) = smoothing {
         let positioner =
             Positioner::prepare(&cat, model, &s.binding, &options).with_context(|| {
                 format!(
@@ -204,6 +192,22 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
             }
             let steps = max_step.map_or(1, |d| steps_for(p, d));
             Ok(positioner.pose_stepped(p, blend, steps, &options)?)
+        })
+    } else {
+        let skeleton =
+            Skeleton::on_model(&cat, model, &s.binding).with_context(|| s.source.clone())?;
+        let nodes = s
+            .binding
+            .segment_nodes(model)
+            .with_context(|| s.source.clone())?;
+        let before = model.positions();
+        Box::new(move |p| {
+            Ok(apply_rigid(
+                &before,
+                &nodes,
+                &skeleton,
+                &skeleton.forward(p)?,
+            ))
         })
     };
     // Table I's figures over the elements the motion deforms: those whose shape (an edge or
