@@ -122,7 +122,7 @@ fn deck_to_deck_is_byte_identical_file_by_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A bad smoothing flag is refused before the model is read: with no model named and an empty
+/// A bad smoothing flag is refused before the model is read (`pose`, `sweep`, `explain`, `prepare`): with no model named and an empty
 /// cache, the message is the flag's, not the missing Anny data's (before, `pose --tries 0` first
 /// built the default body, 20 s, and then refused the flag).
 #[test]
@@ -130,7 +130,8 @@ fn smoothing_flags_are_checked_before_the_model_is_loaded() {
     let dir = temp_dir("flags");
     let out = dir.join("x.k");
     let json = dir.join("x.json");
-    let cases: [(Vec<&str>, &str); 5] = [
+    let glb = dir.join("x.glb");
+    let cases: [(Vec<&str>, &str); 6] = [
         (
             vec![
                 "pose",
@@ -176,11 +177,16 @@ fn smoothing_flags_are_checked_before_the_model_is_loaded() {
             vec!["explain", "--joint", "knee_r", "--control-points", "3"],
             "--control-points 3",
         ),
+        (
+            vec!["prepare", "--control-points", "3"],
+            "--control-points 3",
+        ),
     ];
     for (mut args, expect) in cases {
         match args[0] {
             "pose" => args.extend(["-o", s(&out)]),
             "explain" => args.extend(["-o", s(&json)]),
+            "prepare" => args.extend(["-o", s(&glb)]),
             _ => {}
         }
         let o = Command::new(env!("CARGO_BIN_EXE_repose"))
