@@ -122,9 +122,10 @@ fn deck_to_deck_is_byte_identical_file_by_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A bad smoothing flag is refused before the model is read (`pose`, `sweep`, `explain`, `prepare`): with no model named and an empty
-/// cache, the message is the flag's, not the missing Anny data's (before, `pose --tries 0` first
-/// built the default body, 20 s, and then refused the flag).
+/// A bad smoothing flag is refused before the model is read (`pose`, `sweep`, `explain`,
+/// `prepare`): with no model named and an empty cache, the message is the flag's, not the missing
+/// Anny data's (before, `pose --tries 0` first built the default body, 20 s, and then refused the
+/// flag).
 #[test]
 fn smoothing_flags_are_checked_before_the_model_is_loaded() {
     let dir = temp_dir("flags");
