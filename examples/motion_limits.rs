@@ -4,6 +4,13 @@
 //! (`repose pose --stepped STEP --untangle`), the deepest contact penetration at the refined limit,
 //! and at the first angle that fails, what the worst hex touches and how close the bones that the
 //! motion moves come to those it does not (bone meeting bone is a limit no tissue move can lift).
+//! Normal ranges are anatomical and posture angles relative to the model's reference posture, so a
+//! direction is walked from the reference to where its range ends anatomically (the reference
+//! read back as `repose posture read` reads it: an A-pose body's shoulders start at about 42 deg of
+//! abduction, so their abduction is walked to 138 deg and their adduction to -42); the table gives
+//! each limit both ways and its share of the normal range (the anatomical angle reached over the
+//! range's end; `-` for a direction with no range past the anatomical position, adduction of the
+//! shoulder and extension of the elbow).
 //! The range is walked in equal steps of at most `--step` degrees; between the last angle that
 //! passes and the first that fails, the limit is then bisected to `--resolution` degrees (each
 //! angle posed as `repose pose --set MOTION=ANGLE` would pose it; 0: no bisection). Prints Markdown.
@@ -21,7 +28,7 @@ use std::collections::{BTreeSet, HashMap};
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use repose::anatomy::Binding;
-use repose::kinematics::{Catalog, Posture};
+use repose::kinematics::{Catalog, Posture, Skeleton};
 use repose::model::{ElementKind, FeModel, PartKind};
 use repose::quality::element_quality;
 use repose::smoothing::{refine_positions, steps_for, Blend, Positioner, PrepareOptions, Refine};
@@ -81,6 +88,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (model, attachments, _) = repose::io::fegltf::read_glb_full(&bytes)?;
     let binding = Binding::from_value(attachments.get("binding").ok_or("no binding")?)?;
     let catalog = Catalog::builtin()?;
+    let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
+    let reference =
+        Skeleton::anatomical_angles_deg(&catalog, &binding.landmarks_on(&model)?, &segments)?;
     let options = PrepareOptions::default();
     let p = Positioner::prepare(&catalog, &model, &binding, &options)?;
     let index: HashMap<u64, usize> = model
@@ -162,20 +172,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let bones = [i, j].map(|k| bone_part[k].map_or("?", |b| title[&b]));
         Some((d.sqrt(), r.sqrt(), bones.join(" - ")))
     };
-    println!("| motion | direction | normal range end | plain | rotation-aware | stepped | refined | deepest contact penetration there, mm | refined fails at | worst hex there | closest bone approach there, mm (at rest) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| motion | direction | reference posture (anatomical) | normal range end: anatomical (from the reference) | plain | rotation-aware | stepped | refined | refined, anatomical | share of the normal range | deepest contact penetration there, mm | refined fails at | worst hex there | closest bone approach there, mm (at rest) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (_, m) in catalog.motions().filter(|(_, m)| m.coupled.is_none()) {
         let Some(range) = m.range_deg else { continue };
-        for (sign, end, name) in [
-            (1.0, range.positive, &m.positive),
-            (-1.0, range.negative, &m.negative),
+        let r0 = reference.get(&m.id).copied().unwrap_or(0.0);
+        let (lo, hi) = range.in_posture(r0);
+        for (sign, end, name, anatomical_end) in [
+            (1.0, hi, &m.positive, range.positive),
+            (-1.0, -lo, &m.negative, -range.negative),
         ] {
             let suffix = if sign > 0.0 { "+" } else { "-" };
             let chosen = only.is_empty()
                 || only
                     .iter()
                     .any(|o| *o == m.id || *o == format!("{}{suffix}", m.id));
-            if end <= 0.0 || !chosen {
+            // `end`: how far the direction's range reaches from the reference (none when the
+            // reference is already at or past its end).
+            if end <= 1e-9 || !chosen {
                 continue;
             }
             let posture = |a: f64| Posture::new().with(&m.id, a);
@@ -332,14 +346,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
                 None => ("none to the end of the range".into(), "-".into()),
             };
+            // The share: the anatomical angle reached over the range's end (a direction that
+            // reaches its end has all of it).
+            let share = if fail.is_none() {
+                "100 %".to_string()
+            } else if anatomical_end.abs() < 1e-9 {
+                "-".to_string()
+            } else {
+                format!(
+                    "{:.0} %",
+                    100.0 * ((r0 + refined) / anatomical_end).clamp(0.0, 1.0)
+                )
+            };
             println!(
-                "| {} | {name} | {} | {} | {} | {} | {} | {deepest:.1} | {} | {bad} | {gap} |",
+                "| {} | {name} | {} | {} ({}) | {} | {} | {} | {} | {} | {share} | {deepest:.1} | {} | {bad} | {gap} |",
                 m.id,
-                sign * end,
+                deg(r0),
+                deg(anatomical_end),
+                deg(sign * end),
                 deg(plain),
                 deg(aware),
                 deg(stepped_only),
                 deg(refined),
+                deg(r0 + refined),
                 fail.map_or("-".to_string(), deg),
             );
         }
@@ -350,7 +379,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// An angle as the table prints it: whole degrees as integers, others to 0.1 deg.
 fn deg(a: f64) -> String {
     if (a - a.round()).abs() < 1e-9 {
-        format!("{}", a.round())
+        format!("{}", a.round() + 0.0)
     } else {
         format!("{a:.1}")
     }

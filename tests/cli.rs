@@ -331,5 +331,26 @@ fn body_writes_a_deck_and_its_binding() {
     let refused = repose(&["prepare", s(&deck), "-o", s(&dir.join("x.k"))]);
     assert!(!refused.status.success());
     assert!(stderr(&refused).contains(".glb"), "{}", stderr(&refused));
+
+    // Normal ranges count from the anatomical position: the A-pose body's arm lowered 30 deg is
+    // within the range, raised 150 deg it is past 180 anatomically.
+    let c = dir.join("c.k");
+    for (deg, warned) in [(-30, false), (150, true)] {
+        let set = format!("shoulder_r.abduction={deg}");
+        let out = repose(&["pose", s(&deck), "--rigid-only", "--set", &set, "-o", s(&c)]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let text = stderr(&out);
+        assert_eq!(
+            text.contains("beyond the normal range"),
+            warned,
+            "{set}: {text}"
+        );
+        if warned {
+            assert!(
+                text.contains("abduction 180 deg from the anatomical position; this model's reference posture is at 4"),
+                "{text}"
+            );
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1245,8 +1245,15 @@ fn anatomical_angles_read_the_reference_posture() {
         standing.keys()
     );
     for (id, deg) in &standing {
+        // The forearm's zero is the mid-position, as AAOS measures it; the figure's palms face
+        // forwards, as in the anatomical position: about 90 deg of supination.
+        let anatomical = if id.starts_with("forearm_") {
+            -90.0
+        } else {
+            0.0
+        };
         assert!(
-            deg.abs() < 15.0,
+            (deg - anatomical).abs() < 15.0,
             "the figure stands roughly anatomically: {id} = {deg}"
         );
     }
@@ -1536,4 +1543,60 @@ fn cli_pose_reports_and_merges_drifting_joint_pairs() {
         "merged again"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn normal_ranges_count_from_the_reference_posture() {
+    let cat = Catalog::builtin().expect("catalog");
+    // A model posed with the right arm abducted 40 deg and the right knee bent 90.
+    let reference: BTreeMap<String, f64> = [
+        ("shoulder_r.abduction".to_string(), 40.0),
+        ("knee_r.flexion".to_string(), 90.0),
+    ]
+    .into();
+    let within = Posture::new()
+        .with("shoulder_r.abduction", -40.0)
+        .with("knee_r.flexion", 45.0);
+    // Taken from the anatomical position, the arm would pass adduction's 0 deg end.
+    let w = within.validate(&cat).expect("valid");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0].motion, "shoulder_r.abduction");
+    assert_eq!((w[0].limit_deg, w[0].reference_deg), (0.0, 0.0));
+    // From this model's posture: the arm lowered to the side, the knee at 135 deg, both ends.
+    assert_eq!(within.validate_on(&cat, &reference).expect("valid"), vec![]);
+    let beyond = Posture::new()
+        .with("shoulder_r.abduction", 141.0)
+        .with("knee_r.flexion", 46.0)
+        .with("hip_r.flexion", 121.0);
+    let w = beyond.validate_on(&cat, &reference).expect("valid");
+    let got: Vec<(&str, f64, f64)> = w
+        .iter()
+        .map(|w| (w.motion.as_str(), w.limit_deg, w.reference_deg))
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            ("hip_r.flexion", 120.0, 0.0),
+            ("knee_r.flexion", 45.0, 90.0),
+            ("shoulder_r.abduction", 140.0, 40.0),
+        ]
+    );
+    let knee = w[1].to_string();
+    assert_eq!(
+        knee,
+        "knee_r.flexion = 46 deg is beyond the normal range (flexion 135 deg from the anatomical \
+         position; this model's reference posture is at 90.0, so the range ends at 45.0 deg from it)"
+    );
+    assert_eq!(
+        w[0].to_string(),
+        "hip_r.flexion = 121 deg is beyond the normal range (flexion 120 deg)"
+    );
+    let adducted = Posture::new().with("shoulder_r.abduction", -41.0);
+    let w = adducted.validate_on(&cat, &reference).expect("valid");
+    assert_eq!((w.len(), w[0].limit_deg), (1, -40.0));
+    assert!(
+        w[0].to_string().contains("(adduction 0 deg from"),
+        "{}",
+        w[0]
+    );
 }

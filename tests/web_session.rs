@@ -180,6 +180,50 @@ fn info_lists_every_motion_preset_and_part() {
 }
 
 #[test]
+fn normal_ranges_count_from_the_anatomical_position() {
+    let mut s = session();
+    let info = json(&s.info_json());
+    let abd = info["reference"]["shoulder_r.abduction"]
+        .as_f64()
+        .expect("read back");
+    let motion = info["joints"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .flat_map(|j| j["motions"].as_array().cloned().unwrap_or_default())
+        .find(|m| m["id"] == "shoulder_r.abduction")
+        .expect("listed");
+    // Abduction 0-180 deg from the anatomical position: from this A-pose reference posture,
+    // -abd ... 180 - abd as slider angles; the anatomical range itself is listed unchanged.
+    assert_eq!(motion["range"]["positive"].as_f64(), Some(180.0));
+    let r = &motion["posture_range"];
+    assert!(
+        (r["positive"].as_f64().expect("hi") - (180.0 - abd)).abs() < 1e-9,
+        "{r}"
+    );
+    assert!(
+        (r["negative"].as_f64().expect("lo") - abd).abs() < 1e-9,
+        "{r}"
+    );
+    // The arm lowered towards the side is within the normal range, raised past 180 deg
+    // anatomically it is not (both would read the other way round from the reference).
+    let warned = |s: &mut Session, deg: f64| {
+        let out = json(&s.set_angle("shoulder_r.abduction", deg).expect("allowed"));
+        out["warnings"].as_array().cloned().unwrap_or_default()
+    };
+    assert!(warned(&mut s, 0.5 - abd).is_empty());
+    assert!(warned(&mut s, 179.5 - abd).is_empty());
+    let w = warned(&mut s, 181.0 - abd);
+    assert_eq!(w.len(), 1);
+    let text = w[0].as_str().expect("text");
+    assert!(
+        text.contains("abduction 180 deg from the anatomical position"),
+        "{text}"
+    );
+    assert_eq!(warned(&mut s, -1.0 - abd).len(), 1);
+}
+
+#[test]
 fn quality_and_heat_map_follow_the_posture() {
     let mut s = session();
     let q0 = json(&s.quality_json());

@@ -25,8 +25,17 @@ export function sliderLimits(range) {
   return { min, max, lo: -neg, hi: pos };
 }
 
+/**
+ * The normal range as slider angles: the anatomical range from the model's reference posture (the
+ * session's `posture_range`; an A-pose body's shoulder abduction, 0-180 from the anatomical
+ * position, is -41.9…138.1 from its reference posture).
+ */
+export function postureRange(spec) {
+  return spec.posture_range ?? spec.range;
+}
+
 export function isBeyond(spec, deg) {
-  const r = spec.range;
+  const r = postureRange(spec);
   if (!r) return false;
   return deg > r.positive + 1e-9 || deg < -r.negative - 1e-9;
 }
@@ -116,7 +125,8 @@ export class JointPanel {
       this.rows.set(m.id, entry);
       return row;
     }
-    const lim = sliderLimits(m.range);
+    const r = postureRange(m);
+    const lim = sliderLimits(r);
     const slider = document.createElement('input');
     slider.type = 'range';
     slider.id = `m-${safe}`;
@@ -129,8 +139,8 @@ export class JointPanel {
     if (lim.lo !== null) {
       slider.style.setProperty('--lo', pct(lim.lo));
       slider.style.setProperty('--hi', pct(lim.hi));
-      rangeText.textContent = `${-m.range.negative}…${m.range.positive}°`;
-      slider.title = `normal range ${-m.range.negative} to ${m.range.positive} deg (${m.range_source}); hatched: beyond normal`;
+      rangeText.textContent = `${fmtDeg(-r.negative)}…${fmtDeg(r.positive)}°`;
+      slider.title = `normal range ${m.positive} ${m.range.positive} / ${m.negative} ${m.range.negative} deg from the anatomical position (${m.range_source}); from this model's reference posture ${fmtDeg(-r.negative)} to ${fmtDeg(r.positive)} deg; hatched: beyond normal`;
     } else {
       slider.classList.add('no-range');
       rangeText.textContent = 'no range';

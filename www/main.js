@@ -1,7 +1,7 @@
 // The repose viewer page: wires the wasm WebHandle (docs/web-api.md) to the panels, the canvas, the
 // prepare worker, the URL fragment and the downloads. The page holds no model data of its own.
 import init, { WebHandle } from './pkg/repose.js';
-import { JointPanel, fmtDeg, isBeyond } from './joints.js';
+import { JointPanel, fmtDeg, isBeyond, postureRange } from './joints.js';
 import { sourceFromFiles, sourceFromUrl } from './files.js';
 import { zipStore } from './zip.js';
 
@@ -595,7 +595,11 @@ function setTeaching(id) {
     dl.append(dt, dd);
   };
   add('angle', '', 'teach-angle');
-  if (spec.range) add('normal', `${spec.positive} ${spec.range.positive}° / ${spec.negative} ${spec.range.negative}°`);
+  if (spec.range) {
+    add('normal', `${spec.positive} ${spec.range.positive}° / ${spec.negative} ${spec.range.negative}° (from the anatomical position)`);
+    const r = postureRange(spec);
+    add('from here', `${fmtDeg(-r.negative)}° to ${fmtDeg(r.positive)}° (slider angles, from the model's reference posture)`);
+  }
   if (spec.coupled) add('coupled', `${spec.coupled.ratio} × ${spec.coupled.to}`);
   if (spec.distributed) add('levels', 'shared over the cervical levels');
   const ref = state.info.reference?.[id];
@@ -668,8 +672,9 @@ $('animate').addEventListener('click', () => {
   const spec = panel.spec(id);
   if (!spec || spec.coupled) return;
   const start = currentAngles()[id] ?? 0;
-  const pos = spec.range ? spec.range.positive : 45;
-  const neg = spec.range ? -spec.range.negative : -45;
+  const r = postureRange(spec);
+  const pos = r ? r.positive : 45;
+  const neg = r ? -r.negative : -45;
   const stops = [start, pos, neg, start];
   const speed = 60; // deg per second
   const legs = [];

@@ -1,11 +1,12 @@
 //! The `joints`, `posture check` and `pose` commands.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use repose::anatomy::Binding;
 use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
+use repose::model::FeModel;
 use repose::smoothing::{
     bone_segments, drifting, joint_pairs, merge, steps_for, tolerance, Blend, Positioner,
     PrepareOptions, Refine,
@@ -114,6 +115,9 @@ pub fn posture_check(file: &str) -> Result<()> {
             warnings.len()
         );
     }
+    println!(
+        "(ranges counted from the anatomical position, as for a model posed there; `repose pose` counts them from its model's reference posture)"
+    );
     Ok(())
 }
 
@@ -263,6 +267,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     } = setup(args.model.as_deref(), args.binding.as_deref())?;
     let skeleton = Skeleton::on_model(&cat, &loaded.model, &binding)
         .with_context(|| format!("{}: evaluating the joints", source))?;
+    warn_beyond_range(&cat, &posture, &loaded.model, &binding, &source)?;
     let nodes = binding
         .segment_nodes(&loaded.model)
         .with_context(|| source.clone())?;
@@ -514,9 +519,44 @@ pub fn posture_of(
     if mirror {
         posture = posture.mirrored(cat);
     }
-    let warnings = posture.validate(cat)?;
-    print_warnings(&warnings);
+    // Refused here; angles beyond their normal range are warned about once the model is read
+    // (`warn_beyond_range`), since the range counts from the anatomical position.
+    posture.validate(cat)?;
     Ok(posture)
+}
+
+/// A model's reference posture as anatomical angles, read back from its landmarks: what its
+/// postures' normal ranges count from. Empty, with a warning, when they cannot be read.
+pub fn reference_angles(
+    cat: &Catalog,
+    model: &FeModel,
+    binding: &Binding,
+    source: &str,
+) -> BTreeMap<String, f64> {
+    let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
+    let read = binding
+        .landmarks_on(model)
+        .map_err(anyhow::Error::from)
+        .and_then(|l| Ok(Skeleton::anatomical_angles_deg(cat, &l, &segments)?));
+    read.unwrap_or_else(|e| {
+        eprintln!(
+            "warning: {source}: the reference posture was not read back ({e:#}); normal ranges are checked as if it were the anatomical position"
+        );
+        BTreeMap::new()
+    })
+}
+
+/// Warn about every angle of `posture` beyond its normal range from the model's reference posture.
+fn warn_beyond_range(
+    cat: &Catalog,
+    posture: &Posture,
+    model: &FeModel,
+    binding: &Binding,
+    source: &str,
+) -> Result<()> {
+    let reference = reference_angles(cat, model, binding, source);
+    print_warnings(&posture.validate_on(cat, &reference)?);
+    Ok(())
 }
 
 pub struct ExplainArgs {
@@ -536,6 +576,7 @@ pub fn explain(args: ExplainArgs) -> Result<()> {
     let posture = posture_of(&cat, args.posture.as_deref(), &args.set, false)?;
     let options = args.smoothing.options()?;
     let s = setup(args.model.as_deref(), args.binding.as_deref())?;
+    warn_beyond_range(&cat, &posture, &s.loaded.model, &s.binding, &s.source)?;
     let positioner = Positioner::prepare(&cat, &s.loaded.model, &s.binding, &options)
         .with_context(|| {
             format!(

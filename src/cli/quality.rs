@@ -267,11 +267,13 @@ pub fn run_sweep(args: &SweepArgs) -> Result<()> {
         "inverted",
         "scaled J min"
     );
+    // Beyond the normal range as counted from the model's reference posture.
+    let reference = super::pose::reference_angles(&cat, model, &s.binding, &s.source);
     let mut any_beyond = false;
     for k in 0..count {
         let angle = args.from + k as f64 * args.step;
         let posture = Posture::new().with(&args.motion, angle);
-        let beyond = !posture.validate(&cat)?.is_empty();
+        let beyond = !posture.validate_on(&cat, &reference)?.is_empty();
         any_beyond |= beyond;
         let positions = pose(&posture)?;
         let report = evaluate(model, &topo, &positions, &options)?;

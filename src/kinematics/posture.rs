@@ -60,26 +60,44 @@ pub enum PostureError {
 }
 
 /// An angle beyond a motion's normal range: allowed, but flagged.
+///
+/// Normal ranges are anatomical (degrees from the anatomical position), posture angles relative to
+/// the model's reference posture; `reference_deg` is the model's reference angle of the motion
+/// (`Skeleton::anatomical_angles_deg`; 0 when the model is not known, or the motion has no
+/// neutral), so the angle reaches `reference_deg + angle_deg` anatomically.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RangeWarning {
     pub motion: String,
     pub angle_deg: f64,
-    /// The limit passed (signed: -30 for 30 degrees of extension).
+    /// The limit passed, as a posture angle (signed: -30 for 30 degrees of extension from a
+    /// reference posture at the anatomical position).
     pub limit_deg: f64,
     /// The direction's name (`flexion`, `extension`).
     pub direction: String,
+    /// The model's reference posture's anatomical angle of the motion.
+    pub reference_deg: f64,
 }
 
 impl fmt::Display for RangeWarning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let end = self.limit_deg + self.reference_deg;
         write!(
             f,
-            "{} = {} deg is beyond the normal range ({} {} deg)",
+            "{} = {} deg is beyond the normal range ({} {} deg",
             self.motion,
             self.angle_deg,
             self.direction,
-            self.limit_deg.abs()
-        )
+            end.abs()
+        )?;
+        if self.reference_deg != 0.0 {
+            write!(
+                f,
+                " from the anatomical position; this model's reference posture is at {:.1}, so \
+                 the range ends at {:.1} deg from it",
+                self.reference_deg, self.limit_deg
+            )?;
+        }
+        write!(f, ")")
     }
 }
 
@@ -103,8 +121,20 @@ impl Posture {
     }
 
     /// Refuse unknown or coupled motions and non-finite angles (naming the motion); return a warning
-    /// for each angle beyond its normal range.
+    /// for each angle beyond its normal range, the reference posture taken to be the anatomical
+    /// position (`validate_on` with no reference angles).
     pub fn validate(&self, catalog: &Catalog) -> Result<Vec<RangeWarning>, PostureError> {
+        self.validate_on(catalog, &BTreeMap::new())
+    }
+
+    /// `validate` for a model whose reference posture has the anatomical angles `reference`
+    /// (`Skeleton::anatomical_angles_deg`; a motion not in it is taken to be at its neutral): an
+    /// angle is beyond the normal range when the angle it reaches anatomically is.
+    pub fn validate_on(
+        &self,
+        catalog: &Catalog,
+        reference: &BTreeMap<String, f64>,
+    ) -> Result<Vec<RangeWarning>, PostureError> {
         let mut warnings = Vec::new();
         for (id, &deg) in &self.angles_deg {
             let m = catalog
@@ -120,19 +150,22 @@ impl Posture {
                 return Err(PostureError::NonFinite { motion: id.clone() });
             }
             if let Some(r) = m.range_deg {
-                if deg > r.positive {
+                let reference_deg = reference.get(id).copied().unwrap_or(0.0);
+                let (lo, hi) = r.in_posture(reference_deg);
+                let beyond = if deg > hi {
+                    Some((hi, &m.positive))
+                } else if deg < lo {
+                    Some((lo, &m.negative))
+                } else {
+                    None
+                };
+                if let Some((limit_deg, direction)) = beyond {
                     warnings.push(RangeWarning {
                         motion: id.clone(),
                         angle_deg: deg,
-                        limit_deg: r.positive,
-                        direction: m.positive.clone(),
-                    });
-                } else if deg < -r.negative {
-                    warnings.push(RangeWarning {
-                        motion: id.clone(),
-                        angle_deg: deg,
-                        limit_deg: -r.negative,
-                        direction: m.negative.clone(),
+                        limit_deg,
+                        direction: direction.clone(),
+                        reference_deg,
                     });
                 }
             }

@@ -110,6 +110,17 @@ pub struct RangeDeg {
     pub negative: f64,
 }
 
+impl RangeDeg {
+    /// The normal range as posture angles (relative to a reference posture whose anatomical angle
+    /// is `reference_deg`): `(-negative - reference_deg, positive - reference_deg)`.
+    pub fn in_posture(&self, reference_deg: f64) -> (f64, f64) {
+        (
+            -self.negative - reference_deg,
+            self.positive - reference_deg,
+        )
+    }
+}
+
 /// A motion that follows another: angle = ratio x the driver's angle.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -376,12 +376,20 @@ impl Session {
                     .motions
                     .iter()
                     .map(|m| {
+                        // The normal range (anatomical) as slider angles, from this model's
+                        // reference posture.
+                        let reference = self.reference_angles.get(&m.id).copied().unwrap_or(0.0);
+                        let posture_range = m.range_deg.map(|r| {
+                            let (lo, hi) = r.in_posture(reference);
+                            json!({"positive": hi, "negative": -lo})
+                        });
                         json!({
                             "id": m.id,
                             "positive": m.positive,
                             "negative": m.negative,
                             "plane": m.plane,
                             "range": m.range_deg.map(|r| json!({"positive": r.positive, "negative": r.negative})),
+                            "posture_range": posture_range,
                             "range_source": m.range_source,
                             "teaching": m.teaching,
                             "coupled": m.coupled.as_ref().map(|c| json!({"to": c.to, "ratio": c.ratio})),
@@ -507,11 +515,12 @@ impl Session {
         w.iter().map(ToString::to_string).collect()
     }
 
-    /// Check one motion and angle: known, settable, finite.
+    /// Check one motion and angle: known, settable, finite; warned about when beyond the normal
+    /// range from this model's reference posture.
     fn check(&self, motion: &str, deg: f64) -> Result<Vec<RangeWarning>, String> {
         Posture::new()
             .with(motion, deg)
-            .validate(&self.catalog)
+            .validate_on(&self.catalog, &self.reference_angles)
             .map_err(posture_error)
     }
 

@@ -270,6 +270,12 @@ test('presets, mirror and the teaching panel', async () => {
   assert.deepEqual(m, { 'shoulder_l.abduction': 40 });
   await page.locator('#m-shoulder_l-abduction').focus();
   await page.waitForFunction(() => document.getElementById('teach-body').textContent.includes('shoulder_l.abduction'));
+  // Normal ranges are anatomical: from the A-pose body's reference posture, shoulder abduction's
+  // 0-180 deg runs from minus the reference abduction to 180 minus it.
+  const rangeText = await page.locator('.motion[data-motion="shoulder_l.abduction"] .range').textContent();
+  const [lo, hi] = rangeText.replace('°', '').split('…').map(Number);
+  assert.ok(lo < -20 && Math.abs(hi - lo - 180) < 0.11, `shoulder_l.abduction from the reference posture: ${rangeText}`);
+  assert.match(await page.locator('#teach-body').textContent(), /from here/);
   await canvasShot(page, 'teaching-shoulder.png');
   await page.screenshot({ path: join(ROOT, 'target/browser-artifacts/teaching-page.png') });
   const q = await page.evaluate(() => window.repose.quality());
