@@ -20,8 +20,10 @@ export function sliderLimits(range) {
   const neg = range.negative;
   const span = pos + neg;
   const extra = Math.max(10, Math.round(span * 0.25));
-  const max = Math.min(180, pos + extra);
-  const min = Math.max(-180, -neg - extra);
+  // Whole-degree ends: a range input's steps count from its min, and the normal range's ends
+  // (from the model's reference posture) are fractional.
+  const max = Math.min(180, Math.ceil(pos + extra));
+  const min = Math.max(-180, Math.floor(-neg - extra));
   return { min, max, lo: -neg, hi: pos };
 }
 
