@@ -378,7 +378,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
 /// An angle as the table prints it: whole degrees as integers, others to 0.1 deg.
 fn deg(a: f64) -> String {
-    if (a - a.round()).abs() < 1e-9 {
+    // Reference angles are read to about 1e-12, so a sum that should be whole is whole to 1e-6.
+    if (a - a.round()).abs() < 1e-6 {
         format!("{}", a.round() + 0.0)
     } else {
         format!("{a:.1}")
