@@ -1269,6 +1269,17 @@ fn anatomical_angles_read_the_reference_posture() {
             "{id}: {before} -> {after}"
         );
     }
+    // A neutral direction along the motion's axis reads no angle: the motion is left out (the
+    // radial styloid moved onto the line from the ulnar head to the radial head).
+    let mut lm = r.landmarks(&r.fig.model);
+    let (u, h) = (lm["ulnar_head_r"], lm["radial_head_r"]);
+    lm.insert(
+        "radial_styloid_r".into(),
+        [0, 1, 2].map(|k| u[k] + 0.5 * (h[k] - u[k])),
+    );
+    let read = Skeleton::anatomical_angles_deg(&r.catalog, &lm, &segments).expect("angles");
+    assert!(!read.contains_key("forearm_r.pronation"));
+    assert!(read.contains_key("forearm_l.pronation"));
     let a_pose = r.posed_model(
         &Posture::new()
             .with("shoulder_r.abduction", 45.0)

@@ -663,6 +663,14 @@ pub fn posture_read(model: &Path, reference: Option<&Path>, binding: Option<&Pat
     for (id, deg) in &angles {
         println!("  {id:<30} {deg:8.2}");
     }
+    for (_, m) in cat.motions() {
+        if m.neutral.is_some() && !angles.contains_key(&m.id) {
+            println!(
+                "  {:<30} not read: its landmarks put a neutral direction within 15 deg of its axis",
+                m.id
+            );
+        }
+    }
     let (Some(ref_loaded), Some(ref_path)) = (ref_loaded, reference) else {
         return Ok(());
     };

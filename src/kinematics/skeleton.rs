@@ -326,12 +326,16 @@ impl Skeleton {
     }
 }
 
+/// How far off a motion's axis a neutral direction must be to be read (sine of the angle).
+const OFF_AXIS: f64 = 0.25;
+
 impl Skeleton {
     /// The anatomical angle (degrees) of every motion with a `neutral` in its joint file, in the
     /// posture that `landmarks` show: the angle about the motion's axis, evaluated on these
     /// landmarks, from the proximal to the distal neutral direction (both projected onto the plane
     /// perpendicular to the axis). For a model as loaded, this is its reference posture (an A-pose
-    /// body reads about 45 degrees of shoulder abduction). Motions without a neutral are left out.
+    /// body reads about 45 degrees of shoulder abduction). Motions without a neutral are left out,
+    /// and so are those whose neutral directions lie within about 15 degrees of the axis.
     pub fn anatomical_angles_deg(
         catalog: &Catalog,
         landmarks: &BTreeMap<String, [f64; 3]>,
@@ -351,14 +355,23 @@ impl Skeleton {
             let none = BTreeMap::new();
             let u = axis.direction.into_inner();
             let flat = |v: Vector3<f64>| v - u * u.dot(&v);
-            let p = flat(ctx.direction(&n.proximal, &none)?);
-            let d = flat(ctx.direction(&n.distal, &none)?);
-            if p.norm() < 1e-9 || d.norm() < 1e-9 {
+            let (p0, d0) = (
+                ctx.direction(&n.proximal, &none)?,
+                ctx.direction(&n.distal, &none)?,
+            );
+            if p0.norm() < 1e-9 || d0.norm() < 1e-9 {
                 return Err(SkeletonError::DegenerateAxis {
                     joint: j.joint.clone(),
                     motion: m.id.clone(),
-                    reason: "a neutral direction is parallel to the motion's axis",
+                    reason: "a neutral direction joins two coincident points",
                 });
+            }
+            let (p, d) = (flat(p0), flat(d0));
+            // A direction within about 15 deg of the axis has no angle worth reading about it (the
+            // coarse body's radial styloid lies near its radial head, along the forearm): the
+            // motion is left out, as one without a neutral.
+            if p.norm() < OFF_AXIS * p0.norm() || d.norm() < OFF_AXIS * d0.norm() {
+                continue;
             }
             let angle = u.dot(&p.cross(&d)).atan2(p.dot(&d));
             out.insert(m.id.clone(), angle.to_degrees());
