@@ -88,9 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (model, attachments, _) = repose::io::fegltf::read_glb_full(&bytes)?;
     let binding = Binding::from_value(attachments.get("binding").ok_or("no binding")?)?;
     let catalog = Catalog::builtin()?;
-    let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
-    let reference =
-        Skeleton::anatomical_angles_deg(&catalog, &binding.landmarks_on(&model)?, &segments)?;
+    let reference = Skeleton::anatomical_angles_on_model(&catalog, &model, &binding)?;
     let options = PrepareOptions::default();
     let p = Positioner::prepare(&catalog, &model, &binding, &options)?;
     let index: HashMap<u64, usize> = model

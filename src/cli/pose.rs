@@ -533,14 +533,9 @@ pub fn reference_angles(
     binding: &Binding,
     source: &str,
 ) -> BTreeMap<String, f64> {
-    let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
-    let read = binding
-        .landmarks_on(model)
-        .map_err(anyhow::Error::from)
-        .and_then(|l| Ok(Skeleton::anatomical_angles_deg(cat, &l, &segments)?));
-    read.unwrap_or_else(|e| {
+    Skeleton::anatomical_angles_on_model(cat, model, binding).unwrap_or_else(|e| {
         eprintln!(
-            "warning: {source}: the reference posture was not read back ({e:#}); normal ranges are checked as if it were the anatomical position"
+            "warning: {source}: the reference posture was not read back ({e}); normal ranges are checked as if it were the anatomical position"
         );
         BTreeMap::new()
     })

@@ -27,7 +27,7 @@ pub use spec::{
     Sides, SpecError, JOINT_FILES, JOINT_FORMAT_VERSION,
 };
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 use crate::anatomy::{AnatomyError, Binding};
 use crate::model::FeModel;
@@ -51,5 +51,19 @@ impl Skeleton {
         let landmarks = binding.landmarks_on(model)?;
         let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
         Ok(Skeleton::build(catalog, &landmarks, &segments)?)
+    }
+
+    /// `anatomical_angles_deg` of `model` under `binding`: its reference posture as anatomical
+    /// angles, landmarks evaluated on the model as loaded.
+    pub fn anatomical_angles_on_model(
+        catalog: &Catalog,
+        model: &FeModel,
+        binding: &Binding,
+    ) -> Result<BTreeMap<String, f64>, ModelSkeletonError> {
+        let landmarks = binding.landmarks_on(model)?;
+        let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
+        Ok(Skeleton::anatomical_angles_deg(
+            catalog, &landmarks, &segments,
+        )?)
     }
 }
