@@ -1436,6 +1436,58 @@ mod on_the_reference_body {
         }
     }
 
+    /// The humeral heads meet only their scapula (builder revision 8): the acromion landmark lies
+    /// over the head's centre (measured: 2.5 mm sideways, 48.3 mm up), no cell of the trunk
+    /// skeleton comes within 40 mm of the centre (49.7), and no joint space of the trunk rides on
+    /// the humerus. Before, the acromion lay 9.0 mm sideways and 32.3 mm up, its capsule cut 11 mm
+    /// into the 22 mm head, and the rib rings wrapped the head as a second socket (a cell 27.3 mm
+    /// from its centre).
+    #[test]
+    fn the_humeral_heads_meet_only_their_scapula() {
+        let b = standard();
+        let binding = Binding::from_value(&b.binding.to_json()).expect("binding");
+        let at = binding.landmarks_on(&b.model).expect("landmarks");
+        let index = b.model.node_index();
+        let trunk = b
+            .model
+            .parts
+            .iter()
+            .find(|p| p.title == "trunk_skeleton bone")
+            .expect("trunk skeleton")
+            .id;
+        for side in ["_r", "_l"] {
+            let c = at[&format!("humeral_head{side}")];
+            let a = at[&format!("acromion{side}")];
+            let (sideways, up) = ((a[1] - c[1]).abs(), a[2] - c[2]);
+            assert!(
+                sideways <= 6.0 && (40.0..=60.0).contains(&up),
+                "acromion{side} {sideways:.1} mm sideways of the head's centre, {up:.1} mm up"
+            );
+            let nearest = b
+                .model
+                .elements
+                .iter()
+                .filter(|e| e.part == trunk)
+                .map(|e| {
+                    let mut m = [0.0; 3];
+                    for id in e.node_ids() {
+                        let q = b.model.nodes[index[id]].pos;
+                        for k in 0..3 {
+                            m[k] += q[k] / 8.0;
+                        }
+                    }
+                    ((m[0] - c[0]).powi(2) + (m[1] - c[1]).powi(2) + (m[2] - c[2]).powi(2)).sqrt()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest >= 40.0,
+                "a trunk skeleton cell {nearest:.1} mm from the humeral head{side}'s centre"
+            );
+            let riding = format!("joint space trunk against humerus{side}");
+            assert!(!b.model.parts.iter().any(|p| p.title == riding), "{riding}");
+        }
+    }
+
     /// One motion set to `deg`, reached in steps of at most 10 deg (as `--stepped 10`).
     fn stepped_10(p: &Positioner, motion: &str, deg: f64) -> Vec<[f64; 3]> {
         let posture = Posture::new().with(motion, deg);
@@ -1571,17 +1623,17 @@ mod on_the_reference_body {
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
-    /// Shoulder abduction 75.5 deg: reached in 8 steps of at most 10 deg and refined, 5 hexes stay
-    /// below a scaled Jacobian of 0.2 (measured; 75.625 deg in 8 steps and 70 deg in 7 leave none:
-    /// near a limit the stepped kriging is sensitive to the step count). `pose_refined` then
-    /// reaches the posture again in 9 steps, which the refinement leaves clean, and keeps that
-    /// try: its positions are those of the 9-step pose refined, bit for bit.
+    /// Shoulder abduction 96 deg: reached in 10 steps of at most 10 deg and refined, hexes stay
+    /// below a scaled Jacobian of 0.2 (measured; near a limit the stepped kriging is sensitive to
+    /// the step count). `pose_refined` then reaches the posture again in 11 steps, which the
+    /// refinement leaves clean, and keeps that try: its positions are those of the 11-step pose
+    /// refined, bit for bit. (Before builder revision 8: 75.5 deg, in 8 and 9 steps.)
     #[test]
     fn a_refined_pose_tries_one_step_more_when_the_first_try_leaves_bad_hexes() {
         let b = standard();
         let p = positioner();
         let options = PrepareOptions::default();
-        let posture = Posture::new().with("shoulder_r.abduction", 75.5);
+        let posture = Posture::new().with("shoulder_r.abduction", 96.0);
         let refined_in = |steps: usize| {
             let mut x = p
                 .pose_stepped(&posture, Blend::Kriging, steps, &options)
@@ -1589,7 +1641,7 @@ mod on_the_reference_body {
             let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
             (x, q.untangle)
         };
-        let (_, first) = refined_in(8);
+        let (_, first) = refined_in(10);
         assert!(first.below_after > 0, "{first:?}");
         let r = p
             .pose_refined(
@@ -1602,12 +1654,12 @@ mod on_the_reference_body {
             .expect("poses");
         assert_eq!(
             (r.steps, r.tries, r.badness()),
-            (9, 2, (0, 0)),
+            (11, 2, (0, 0)),
             "{:?}",
             r.refine
         );
-        let (nine, _) = refined_in(9);
-        assert!(r.positions == nine, "not the 9-step try");
+        let (eleven, _) = refined_in(11);
+        assert!(r.positions == eleven, "not the 11-step try");
         let worst = worst_hex(&b.model, &r.positions);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }

@@ -403,7 +403,7 @@ pub fn make(model: &FeModel, m: &HexMesh, placed: &Placed, j: &Joints, d: &Domai
         if let Some(b) = bone(&n("scapula")) {
             put(
                 n("acromion"),
-                ctx.node_near(b, o(s.shoulder, -5.0, 12.0 * l, 35.0)),
+                ctx.node_near(b, o(s.shoulder, -8.0, 0.0, 48.0)),
             );
         }
     }

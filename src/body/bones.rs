@@ -282,6 +282,26 @@ fn depth(d: &Domain, p: V3, dir: V3, fallback: f64) -> f64 {
     d.skin.ray(p, normalize(dir)).unwrap_or(fallback)
 }
 
+/// How near a rib ring comes to a humeral head's centre, mm: the ribs of the upper chest lie well
+/// medial to the glenoid (the head's radius, 22 mm, and about 28 mm of flesh).
+pub const RIB_CLEARANCE: f64 = 50.0;
+
+/// A rib ring's half-width `ay` at height `z`, narrowed where it would come within
+/// [`RIB_CLEARANCE`] of a humeral head. At the shoulders the ray to the side that sets the ring's
+/// width leaves the body through the deltoid, so the ring would wrap the head as a socket of the
+/// trunk, which only the scapula's glenoid is.
+fn clear_of_heads(j: &Joints, z: f64, ay: f64) -> f64 {
+    [Side::L, Side::R].iter().fold(ay, |ay, &side| {
+        let sh = j.side(side).shoulder;
+        let dz = z - sh[2];
+        if dz.abs() >= RIB_CLEARANCE {
+            ay
+        } else {
+            ay.min(sh[1].abs() - (RIB_CLEARANCE * RIB_CLEARANCE - dz * dz).sqrt())
+        }
+    })
+}
+
 /// The bone parts, in placement order (earlier bones win where two would touch).
 pub fn definitions(j: &Joints, d: &Domain) -> Vec<BoneDef> {
     let h = d.h;
@@ -344,7 +364,7 @@ pub fn definitions(j: &Joints, d: &Domain) -> Vec<BoneDef> {
         let lat = depth(d, c0, [0.0, 1.0, 0.0], 120.0).min(160.0);
         let cx = c0[0] + (front - back) / 2.0;
         let ax = ((front + back) / 2.0 - inset).max(h);
-        let ay = (lat - inset).max(h);
+        let ay = clear_of_heads(j, z, (lat - inset).max(h));
         let pts: Vec<V3> = (0..=20)
             .map(|q| {
                 let th = q as f64 / 20.0 * std::f64::consts::TAU;
@@ -524,7 +544,7 @@ pub fn definitions(j: &Joints, d: &Domain) -> Vec<BoneDef> {
         let g = o(sh, -10.0, -25.0 * l, 0.0);
         let m = [back_x(70.0 * l, sh[2] + 10.0), 70.0 * l, sh[2] + 10.0];
         let inf = [back_x(85.0 * l, sh[2] - 130.0), 85.0 * l, sh[2] - 130.0];
-        let acr = o(sh, -5.0, 5.0 * l, 30.0);
+        let acr = o(sh, -8.0, 0.0, 40.0);
         add_bone(
             format!("scapula{sx}"),
             &format!("scapula{sx}"),
