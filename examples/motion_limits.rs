@@ -9,8 +9,9 @@
 //! read back as `repose posture read` reads it: an A-pose body's shoulders start at about 42 deg of
 //! abduction, so their abduction is walked to 138 deg and their adduction to -42); the table gives
 //! each limit both ways and its share of the normal range (the anatomical angle reached over the
-//! range's end; `-` for a direction with no range past the anatomical position, adduction of the
-//! shoulder and extension of the elbow).
+//! range's end, to a tenth of a percent: the positioner issue's goal, 100 of 135 deg, is 74.07 %;
+//! `-` for a direction with no range past the anatomical position, adduction of the shoulder and
+//! extension of the elbow).
 //! The range is walked in equal steps of at most `--step` degrees; between the last angle that
 //! passes and the first that fails, the limit is then bisected to `--resolution` degrees (each
 //! angle posed as `repose pose --set MOTION=ANGLE` would pose it; 0: no bisection). Prints Markdown.
@@ -352,7 +353,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "-".to_string()
             } else {
                 format!(
-                    "{:.0} %",
+                    "{:.1} %",
                     100.0 * ((r0 + refined) / anatomical_end).clamp(0.0, 1.0)
                 )
             };
