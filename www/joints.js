@@ -30,7 +30,7 @@ export function sliderLimits(range) {
 /**
  * The normal range as slider angles: the anatomical range from the model's reference posture (the
  * session's `posture_range`; an A-pose body's shoulder abduction, 0-180 from the anatomical
- * position, is -41.9…138.1 from its reference posture).
+ * position, is -42.1…137.9 from its reference posture).
  */
 export function postureRange(spec) {
   return spec.posture_range ?? spec.range;
