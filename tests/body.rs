@@ -1447,7 +1447,7 @@ mod on_the_reference_body {
         let b = standard();
         let binding = Binding::from_value(&b.binding.to_json()).expect("binding");
         let at = binding.landmarks_on(&b.model).expect("landmarks");
-        let index = b.model.node_index();
+        let pos = positions(b);
         let trunk = b
             .model
             .parts
@@ -1469,13 +1469,7 @@ mod on_the_reference_body {
                 .iter()
                 .filter(|e| e.part == trunk)
                 .map(|e| {
-                    let mut m = [0.0; 3];
-                    for id in e.node_ids() {
-                        let q = b.model.nodes[index[id]].pos;
-                        for k in 0..3 {
-                            m[k] += q[k] / 8.0;
-                        }
-                    }
+                    let m = centroid(&hex_points(&pos, e));
                     ((m[0] - c[0]).powi(2) + (m[1] - c[1]).powi(2) + (m[2] - c[2]).powi(2)).sqrt()
                 })
                 .fold(f64::INFINITY, f64::min);

@@ -48,8 +48,7 @@ impl Skeleton {
         model: &FeModel,
         binding: &Binding,
     ) -> Result<Skeleton, ModelSkeletonError> {
-        let landmarks = binding.landmarks_on(model)?;
-        let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
+        let (landmarks, segments) = on_model(model, binding)?;
         Ok(Skeleton::build(catalog, &landmarks, &segments)?)
     }
 
@@ -60,10 +59,16 @@ impl Skeleton {
         model: &FeModel,
         binding: &Binding,
     ) -> Result<BTreeMap<String, f64>, ModelSkeletonError> {
-        let landmarks = binding.landmarks_on(model)?;
-        let segments: BTreeSet<String> = binding.segments.keys().cloned().collect();
+        let (landmarks, segments) = on_model(model, binding)?;
         Ok(Skeleton::anatomical_angles_deg(
             catalog, &landmarks, &segments,
         )?)
     }
+}
+
+/// The landmarks of `binding` evaluated on `model` as loaded, and its segments' names.
+type OnModel = (BTreeMap<String, [f64; 3]>, BTreeSet<String>);
+fn on_model(model: &FeModel, binding: &Binding) -> Result<OnModel, AnatomyError> {
+    let segments = binding.segments.keys().cloned().collect();
+    Ok((binding.landmarks_on(model)?, segments))
 }
