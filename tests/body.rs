@@ -1482,6 +1482,49 @@ mod on_the_reference_body {
         }
     }
 
+    /// Hip adduction to three quarters of its range (22.5 of 30 deg from the anatomical position;
+    /// the positioner issue's goal asks 74.1 %), the bones moved rigidly: every femur node off the
+    /// head (more than 30 mm from its centre) stays 5 mm or more from the pelvis, room for the
+    /// tissue between. In revision 8 the ischium stood straight under the head, 10 mm behind it,
+    /// and the neck came within 2.1 mm of it (6.6 mm from the pelvis now, at the socket's rim).
+    #[test]
+    fn the_femoral_necks_swing_clear_of_the_ischium() {
+        let b = standard();
+        let (catalog, binding, skeleton) = setup();
+        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
+        let reference =
+            Skeleton::anatomical_angles_on_model(&catalog, &b.model, &binding).expect("angles");
+        let at = binding.landmarks_on(&b.model).expect("landmarks");
+        let before = b.model.positions();
+        // Bone nodes only (the joint space riding on the femur is the femur's segment too).
+        let on_bone = b.model.bone_part_nodes(&b.model.node_index());
+        let bone = |s: &str| -> Vec<usize> {
+            nodes.by_segment[s]
+                .iter()
+                .copied()
+                .filter(|&i| on_bone[i])
+                .collect()
+        };
+        let pelvis = bone("pelvis");
+        let d = |a: [f64; 3], b: [f64; 3]| {
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+        };
+        for side in ["_r", "_l"] {
+            let motion = format!("hip{side}.abduction");
+            let posture = Posture::new().with(&motion, -22.5 - reference[&motion]);
+            let pose = skeleton.forward(&posture).expect("pose");
+            let x = apply_rigid(&before, &nodes, &skeleton, &pose);
+            let c = at[&format!("femoral_head{side}")];
+            let gap = bone(&format!("femur{side}"))
+                .into_iter()
+                .filter(|&i| d(before[i], c) > 30.0)
+                .flat_map(|i| pelvis.iter().map(move |&j| (i, j)))
+                .map(|(i, j)| d(x[i], x[j]))
+                .fold(f64::INFINITY, f64::min);
+            assert!(gap >= 5.0, "femur{side} {gap:.1} mm from the pelvis");
+        }
+    }
+
     /// One motion set to `deg`, reached in steps of at most 10 deg (as `--stepped 10`).
     fn stepped_10(p: &Positioner, motion: &str, deg: f64) -> Vec<[f64; 3]> {
         let posture = Posture::new().with(motion, deg);

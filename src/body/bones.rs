@@ -411,13 +411,18 @@ pub fn definitions(j: &Joints, d: &Domain) -> Vec<BoneDef> {
             rmin(12.0),
         ));
         pelvis.push(cap(o(hip, 25.0, -25.0 * l, -25.0), sym, rmin(9.0)));
+        // The ischium leaves the acetabulum behind the femoral head and runs down to its
+        // tuberosity: under the head lie the acetabular notch and the obturator foramen, soft
+        // tissue (the obturator membrane and externus), into which the femoral neck swings in
+        // adduction. (Straight under the head, 10 mm behind it, the ischium met the neck at 21
+        // deg of adduction.)
         pelvis.push(cap(
-            o(hip, -10.0, -10.0 * l, -35.0),
-            o(hip, -25.0, -25.0 * l, -75.0),
+            o(hip, -25.0, -12.0 * l, -35.0),
+            o(hip, -35.0, -25.0 * l, -75.0),
             rmin(10.0),
         ));
         pelvis.push(cap(
-            o(hip, -25.0, -25.0 * l, -75.0),
+            o(hip, -35.0, -25.0 * l, -75.0),
             o(hip, 20.0, -35.0 * l, -50.0),
             rmin(8.0),
         ));

@@ -8,7 +8,7 @@ use repose::body::{self, Level};
 
 /// The builder's revision: bump it whenever `src/body/` changes what it builds, so that a body cached
 /// by an older builder is not used.
-const BUILDER_REVISION: u32 = 8;
+const BUILDER_REVISION: u32 = 9;
 
 /// Where the built standard reference body is cached.
 pub fn cached_path() -> Result<PathBuf> {
