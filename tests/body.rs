@@ -1660,17 +1660,18 @@ mod on_the_reference_body {
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
-    /// Shoulder abduction 96 deg: reached in 10 steps of at most 10 deg and refined, hexes stay
+    /// Shoulder abduction 88 deg: reached in 9 steps of at most 10 deg and refined, hexes stay
     /// below a scaled Jacobian of 0.2 (measured; near a limit the stepped kriging is sensitive to
-    /// the step count). `pose_refined` then reaches the posture again in 11 steps, which the
-    /// refinement leaves clean, and keeps that try: its positions are those of the 11-step pose
-    /// refined, bit for bit. (Before builder revision 8: 75.5 deg, in 8 and 9 steps.)
+    /// the step count). `pose_refined` then reaches the posture again in 10 steps, which the
+    /// refinement leaves clean, and keeps that try: its positions are those of the 10-step pose
+    /// refined, bit for bit. (Before the shoulder's region grew from 110 to 130 mm: 96 deg, in 10
+    /// and 11 steps; before builder revision 8: 75.5 deg, in 8 and 9 steps.)
     #[test]
     fn a_refined_pose_tries_one_step_more_when_the_first_try_leaves_bad_hexes() {
         let b = standard();
         let p = positioner();
         let options = PrepareOptions::default();
-        let posture = Posture::new().with("shoulder_r.abduction", 96.0);
+        let posture = Posture::new().with("shoulder_r.abduction", 88.0);
         let refined_in = |steps: usize| {
             let mut x = p
                 .pose_stepped(&posture, Blend::Kriging, steps, &options)
@@ -1678,7 +1679,7 @@ mod on_the_reference_body {
             let q = refine_positions(&b.model, &p.bone, &p.prepared.region_of, &mut x, 0.2);
             (x, q.untangle)
         };
-        let (_, first) = refined_in(10);
+        let (_, first) = refined_in(9);
         assert!(first.below_after > 0, "{first:?}");
         let r = p
             .pose_refined(
@@ -1691,12 +1692,12 @@ mod on_the_reference_body {
             .expect("poses");
         assert_eq!(
             (r.steps, r.tries, r.badness()),
-            (11, 2, (0, 0)),
+            (10, 2, (0, 0)),
             "{:?}",
             r.refine
         );
-        let (eleven, _) = refined_in(11);
-        assert!(r.positions == eleven, "not the 11-step try");
+        let (ten, _) = refined_in(10);
+        assert!(r.positions == ten, "not the 10-step try");
         let worst = worst_hex(&b.model, &r.positions);
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
