@@ -41,6 +41,11 @@ fn positions(b: &Body) -> HashMap<u64, [f64; 3]> {
     b.model.nodes.iter().map(|n| (n.id, n.pos)).collect()
 }
 
+/// The distance between two points (mm).
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
 fn hex_points(pos: &HashMap<u64, [f64; 3]>, e: &repose::model::Element) -> [[f64; 3]; 8] {
     let mut p = [[0.0; 3]; 8];
     for (q, id) in p.iter_mut().zip(e.node_ids()) {
@@ -300,10 +305,7 @@ fn every_landmark_inside_or_on_its_bone() {
 fn long_bones_reach_both_joints_at_the_coarse_level() {
     let b = coarse();
     let lm = b.binding.evaluate(&b.model);
-    let d = |a: &str, c: &str| {
-        let (p, q) = (lm[a], lm[c]);
-        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
-    };
+    let d = |a: &str, c: &str| dist(lm[a], lm[c]);
     for s in ["l", "r"] {
         let n = |x: &str| format!("{x}_{s}");
         let humerus = d(&n("humeral_head"), &n("radial_head"));
@@ -1468,10 +1470,7 @@ mod on_the_reference_body {
                 .elements
                 .iter()
                 .filter(|e| e.part == trunk)
-                .map(|e| {
-                    let m = centroid(&hex_points(&pos, e));
-                    ((m[0] - c[0]).powi(2) + (m[1] - c[1]).powi(2) + (m[2] - c[2]).powi(2)).sqrt()
-                })
+                .map(|e| dist(centroid(&hex_points(&pos, e)), c))
                 .fold(f64::INFINITY, f64::min);
             assert!(
                 nearest >= 40.0,
@@ -1506,9 +1505,6 @@ mod on_the_reference_body {
                 .collect()
         };
         let pelvis = bone("pelvis");
-        let d = |a: [f64; 3], b: [f64; 3]| {
-            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-        };
         for side in ["_r", "_l"] {
             let motion = format!("hip{side}.abduction");
             let posture = Posture::new().with(&motion, -22.5 - reference[&motion]);
@@ -1517,9 +1513,9 @@ mod on_the_reference_body {
             let c = at[&format!("femoral_head{side}")];
             let gap = bone(&format!("femur{side}"))
                 .into_iter()
-                .filter(|&i| d(before[i], c) > 30.0)
+                .filter(|&i| dist(before[i], c) > 30.0)
                 .flat_map(|i| pelvis.iter().map(move |&j| (i, j)))
-                .map(|(i, j)| d(x[i], x[j]))
+                .map(|(i, j)| dist(x[i], x[j]))
                 .fold(f64::INFINITY, f64::min);
             assert!(gap >= 5.0, "femur{side} {gap:.1} mm from the pelvis");
         }
