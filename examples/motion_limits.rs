@@ -360,7 +360,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "| {} | {name} | {} | {} ({}) | {} | {} | {} | {} | {} | {share} | {deepest:.1} | {} | {bad} | {gap} |",
                 m.id,
-                deg(r0),
+                // "-": a motion the reference posture is not read back for (its angles count from 0).
+                reference.get(&m.id).map_or("-".to_string(), |&r| deg(r)),
                 deg(anatomical_end),
                 deg(sign * end),
                 deg(plain),
