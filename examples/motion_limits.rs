@@ -175,7 +175,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (_, m) in catalog.motions().filter(|(_, m)| m.coupled.is_none()) {
         let Some(range) = m.range_deg else { continue };
-        let r0 = reference.get(&m.id).copied().unwrap_or(0.0);
+        // None: a motion the reference posture is not read back for (its angles count from 0).
+        let read = reference.get(&m.id).copied();
+        let r0 = read.unwrap_or(0.0);
         let (lo, hi) = range.in_posture(r0);
         for (sign, end, name, anatomical_end) in [
             (1.0, hi, &m.positive, range.positive),
@@ -360,8 +362,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "| {} | {name} | {} | {} ({}) | {} | {} | {} | {} | {} | {share} | {deepest:.1} | {} | {bad} | {gap} |",
                 m.id,
-                // "-": a motion the reference posture is not read back for (its angles count from 0).
-                reference.get(&m.id).map_or("-".to_string(), |&r| deg(r)),
+                read.map_or("-".to_string(), deg),
                 deg(anatomical_end),
                 deg(sign * end),
                 deg(plain),

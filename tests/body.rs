@@ -13,6 +13,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use repose::body::{self, Body, Level};
+use repose::model::vec3::dist;
 use repose::model::{ElementKind, PartKind};
 
 fn repo() -> PathBuf {
@@ -39,11 +40,6 @@ fn standard() -> &'static Body {
 
 fn positions(b: &Body) -> HashMap<u64, [f64; 3]> {
     b.model.nodes.iter().map(|n| (n.id, n.pos)).collect()
-}
-
-/// The distance between two points (mm).
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 fn hex_points(pos: &HashMap<u64, [f64; 3]>, e: &repose::model::Element) -> [[f64; 3]; 8] {
