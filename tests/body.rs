@@ -1316,6 +1316,57 @@ mod on_the_reference_body {
         }
     }
 
+    /// The presets count from the anatomical position: each on the A-pose body, turned into angles
+    /// from its reference posture (`Skeleton::solve_anatomical_on_model`) and posed rigidly, reads
+    /// back from the posed landmarks at the preset's own angles (to 1e-3 deg), every motion it
+    /// leaves out at 0: seated, the shoulders, abducted 42.1 deg at rest, come down to the sides.
+    /// Only a reading undefined in the posture is not met (hip abduction at 90 deg of flexion).
+    /// Taking the reference's angles off instead (`Posture::on_reference`) leaves the seated
+    /// shoulders 20 deg short of their flexion.
+    #[test]
+    fn an_anatomical_preset_poses_the_a_pose_body_as_it_says() {
+        let b = standard();
+        let (catalog, binding, skeleton) = setup();
+        let reference =
+            Skeleton::anatomical_angles_on_model(&catalog, &b.model, &binding).expect("reads");
+        assert!(reference["shoulder_r.abduction"] > 40.0, "{reference:?}");
+        let nodes = binding.segment_nodes(&b.model).expect("segment nodes");
+        let read_posed = |posture: &Posture| {
+            let pose = skeleton.forward(posture).expect("pose");
+            let mut posed = b.model.clone();
+            let moved = apply_rigid(&b.model.positions(), &nodes, &skeleton, &pose);
+            for (n, p) in posed.nodes.iter_mut().zip(moved) {
+                n.pos = p;
+            }
+            Skeleton::anatomical_angles_on_model(&catalog, &posed, &binding).expect("reads")
+        };
+        for (file, text) in repose::kinematics::PRESET_FILES {
+            let (preset, _) = Posture::from_json(text.as_bytes(), &catalog).expect("preset");
+            if !preset.anatomical {
+                continue;
+            }
+            let solved = Skeleton::solve_anatomical_on_model(&catalog, &b.model, &binding, &preset)
+                .expect("solves");
+            let read = read_posed(&solved.posture);
+            let mut off = Vec::new();
+            for (id, r) in &reference {
+                let want = preset.angles_deg.get(id).copied().unwrap_or(0.0);
+                match read.get(id) {
+                    Some(a) if (a - want).abs() < 1e-3 => {}
+                    None if solved.unmet.iter().any(|(m, got)| m == id && got.is_none()) => {}
+                    got => off.push(format!("{id}: {want} wanted, {got:?} read (reference {r})")),
+                }
+            }
+            assert!(off.is_empty(), "{file}: {off:#?}");
+            if file == "seated_occupant.json" {
+                let unmet: Vec<&str> = solved.unmet.iter().map(|(m, _)| m.as_str()).collect();
+                assert_eq!(unmet, ["hip_l.abduction", "hip_r.abduction"]);
+                let subtracted = read_posed(&preset.on_reference(&catalog, &reference));
+                assert!(subtracted["shoulder_r.flexion"] < 1.0, "{subtracted:?}");
+            }
+        }
+    }
+
     #[test]
     fn the_positioner_poses_the_body_with_rigid_bones() {
         let b = standard();

@@ -341,6 +341,13 @@ fn rig() -> Rig {
     }
 }
 
+/// A preset as posture angles on the stick figure, which stands in the anatomical position (its
+/// reference posture's anatomical angles all 0).
+fn preset_on_figure(text: &str, catalog: &Catalog) -> Posture {
+    let (p, _) = Posture::from_json(text.as_bytes(), catalog).expect("preset");
+    p.on_reference(catalog, &BTreeMap::new())
+}
+
 impl Rig {
     fn posed_positions(&self, posture: &Posture) -> Vec<[f64; 3]> {
         let pose = self.skeleton.forward(posture).expect("pose");
@@ -471,6 +478,8 @@ fn presets_load_and_stay_in_range() {
         let (p, warnings) = Posture::from_json(text.as_bytes(), &cat).expect(name);
         assert!(warnings.is_empty(), "{name}: {warnings:?}");
         assert!(p.description.is_some(), "{name}");
+        // Every preset but the model's own reference posture counts from the anatomical position.
+        assert_eq!(p.anatomical, name != "reference.json", "{name}");
     }
 }
 
@@ -478,8 +487,7 @@ fn presets_load_and_stay_in_range() {
 fn bone_nodes_move_exactly_rigidly_and_soft_tissue_stays() {
     let r = rig();
     let (_, text) = PRESET_FILES[2]; // driver
-    let (posture, _) = Posture::from_json(text.as_bytes(), &r.catalog).expect("driver");
-    let posture = posture
+    let posture = preset_on_figure(text, &r.catalog)
         .with("knee_r.internal_rotation", 20.0)
         .with("neck.axial_rotation", 55.0);
     let before = r.fig.model.positions();
@@ -734,11 +742,7 @@ fn read_back_recovers_every_motion_within_0_1_deg() {
     // Whole postures at once: every preset, the driver with more, and one with every motion set.
     let mut postures: Vec<Posture> = PRESET_FILES
         .iter()
-        .map(|(_, t)| {
-            Posture::from_json(t.as_bytes(), &r.catalog)
-                .expect("preset")
-                .0
-        })
+        .map(|(_, t)| preset_on_figure(t, &r.catalog))
         .collect();
     let driver = postures[2].clone();
     postures.push(
@@ -801,8 +805,15 @@ fn left_and_right_are_mirror_images() {
             "{id}"
         );
     }
-    let (p, _) = Posture::from_json(PRESET_FILES[3].1.as_bytes(), &r.catalog).expect("stride");
-    let p = p
+    // Posing wants angles from the reference posture: an anatomical posture is refused until
+    // turned into them.
+    let (anatomical, _) =
+        Posture::from_json(PRESET_FILES[3].1.as_bytes(), &r.catalog).expect("stride");
+    assert_eq!(
+        r.skeleton.forward(&anatomical).expect_err("anatomical"),
+        PostureError::Anatomical
+    );
+    let p = preset_on_figure(PRESET_FILES[3].1, &r.catalog)
         .with("neck.axial_rotation", 30.0)
         .with("wrist_r.radial_deviation", 12.0);
     let q = p.mirrored(&r.catalog);

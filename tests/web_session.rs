@@ -142,6 +142,39 @@ fn a_bad_link_applies_the_rest_and_names_each_problem() {
     assert_eq!(s.fragment(), "#pose=hip_r.flexion:30");
     let out = json(&s.set_posture("not json"));
     assert_eq!(out["errors"].as_array().map(Vec::len), Some(1));
+    // Anatomical posture JSON: solved for from the model's reference posture as `repose pose`
+    // solves it (the library's answer to the bit), bad items still reported, a bad origin refused.
+    let text = r#"{"version": 1, "from": "anatomical", "angles": {"knee_r.flexion": 30, "elbow_l.flexion": 45, "bogus.x": 1}}"#;
+    let out = json(&s.set_posture(text));
+    assert_eq!(out["errors"].as_array().map(Vec::len), Some(1), "{out}");
+    let given = Posture {
+        anatomical: true,
+        ..Posture::new()
+            .with("knee_r.flexion", 30.0)
+            .with("elbow_l.flexion", 45.0)
+    };
+    let (model, att, _) = fegltf::read_glb_full(glb()).expect("glb");
+    let binding = Binding::from_value(&att["binding"]).expect("binding");
+    let cat = Catalog::builtin().expect("catalog");
+    let solved =
+        repose::kinematics::Skeleton::solve_anatomical_on_model(&cat, &model, &binding, &given)
+            .expect("solves");
+    assert_eq!(s.posture().angles_deg, solved.posture.angles_deg);
+    let reference = json(&s.info_json())["reference"].clone();
+    let knee = reference["knee_r.flexion"].as_f64().expect("read back");
+    assert!((s.posture().angles_deg["knee_r.flexion"] - (30.0 - knee)).abs() < 1e-3);
+    let out = json(&s.set_posture(r#"{"version": 1, "from": "seated", "angles": {}}"#));
+    assert!(
+        out["errors"][0]
+            .as_str()
+            .is_some_and(|e| e.contains("from")),
+        "{out}"
+    );
+    assert_eq!(
+        s.posture().angles_deg,
+        solved.posture.angles_deg,
+        "a refused file changes nothing"
+    );
     // A fragment round-trips: what the page writes, it reads back to the same posture.
     s.set_fragment("#pose=shoulder_l.abduction:-12.25,neck.axial_rotation:33.5");
     let f = s.fragment();

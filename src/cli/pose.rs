@@ -105,7 +105,11 @@ pub fn posture_check(file: &str) -> Result<()> {
     let cat = catalog()?;
     let (posture, warnings) = read_posture(file, &cat)?;
     print!("{}", posture.to_json());
-    println!("{}", posture.to_fragment());
+    if posture.anatomical {
+        println!("(angles from the anatomical position: `repose pose` turns them into angles from its model's reference posture, and the page's link is made there)");
+    } else {
+        println!("{}", posture.to_fragment());
+    }
     print_warnings(&warnings);
     if warnings.is_empty() {
         println!("ok: every angle within its normal range");
@@ -267,7 +271,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     } = setup(args.model.as_deref(), args.binding.as_deref())?;
     let skeleton = Skeleton::on_model(&cat, &loaded.model, &binding)
         .with_context(|| format!("{}: evaluating the joints", source))?;
-    warn_beyond_range(&cat, &posture, &loaded.model, &binding, &source)?;
+    let posture = on_model(&cat, &posture, &loaded.model, &binding, &source)?;
     let nodes = binding
         .segment_nodes(&loaded.model)
         .with_context(|| source.clone())?;
@@ -494,8 +498,10 @@ fn binding_of(loaded: &load::Loaded, file: Option<&Path>, model: &Path) -> Resul
     Binding::from_value(&value).with_context(|| source)
 }
 
-/// A posture from `--posture FILE|#pose=...` and `--set ID=DEG` items (which override the file),
-/// mirrored on request, validated (angles beyond the normal range are warned about).
+/// A posture from `--posture FILE|#pose=...` and `--set ID=DEG` items (which override the file and
+/// count from where it counts: the anatomical position for a file that says `"from":
+/// "anatomical"`), mirrored on request, validated (angles beyond the normal range are warned about
+/// once the model is read, `on_model`).
 pub fn posture_of(
     cat: &Catalog,
     file: Option<&str>,
@@ -541,17 +547,39 @@ pub fn reference_angles(
     })
 }
 
-/// Warn about every angle of `posture` beyond its normal range from the model's reference posture.
-fn warn_beyond_range(
+/// The posture as angles from the model's reference posture (an anatomical posture file's solved
+/// for, `Skeleton::solve_anatomical`), with a warning for every angle beyond its normal range and
+/// every anatomical angle that cannot be met.
+fn on_model(
     cat: &Catalog,
     posture: &Posture,
     model: &FeModel,
     binding: &Binding,
     source: &str,
-) -> Result<()> {
+) -> Result<Posture> {
     let reference = reference_angles(cat, model, binding, source);
+    let posture = if posture.anatomical {
+        let solved = Skeleton::solve_anatomical_on_model(cat, model, binding, posture)
+            .with_context(|| {
+                format!("{source}: the posture counts from the anatomical position")
+            })?;
+        for (id, got) in &solved.unmet {
+            let want = posture.angles_deg.get(id).copied().unwrap_or(0.0);
+            match got {
+                None => eprintln!(
+                    "warning: {id}: {want} deg from the anatomical position cannot be read in this posture (the limb lies along its axis), so it is not met; the other angles are"
+                ),
+                Some(a) => eprintln!(
+                    "warning: {id}: {want} deg from the anatomical position is met only to {a:.3} deg"
+                ),
+            }
+        }
+        solved.posture
+    } else {
+        posture.clone()
+    };
     print_warnings(&posture.validate_on(cat, &reference)?);
-    Ok(())
+    Ok(posture)
 }
 
 pub struct ExplainArgs {
@@ -571,7 +599,7 @@ pub fn explain(args: ExplainArgs) -> Result<()> {
     let posture = posture_of(&cat, args.posture.as_deref(), &args.set, false)?;
     let options = args.smoothing.options()?;
     let s = setup(args.model.as_deref(), args.binding.as_deref())?;
-    warn_beyond_range(&cat, &posture, &s.loaded.model, &s.binding, &s.source)?;
+    let posture = on_model(&cat, &posture, &s.loaded.model, &s.binding, &s.source)?;
     let positioner = Positioner::prepare(&cat, &s.loaded.model, &s.binding, &options)
         .with_context(|| {
             format!(

@@ -35,8 +35,12 @@ pub fn distribute(angle: f64, cap: f64, n: usize) -> (f64, f64) {
 
 impl Skeleton {
     /// The angle of every motion (radians, by motion index) for a posture; coupled motions follow
-    /// their driver. Unknown or coupled ids in the posture are refused.
+    /// their driver. Unknown or coupled ids in the posture are refused, and so is a posture counted
+    /// from the anatomical position (`Skeleton::solve_anatomical` turns it into one this poses).
     pub fn motion_angles_rad(&self, posture: &Posture) -> Result<Vec<f64>, PostureError> {
+        if posture.anatomical {
+            return Err(PostureError::Anatomical);
+        }
         let mut theta = vec![0.0; self.motions.len()];
         for (id, &deg) in &posture.angles_deg {
             let i = self

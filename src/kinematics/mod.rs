@@ -6,6 +6,7 @@
 //! postures and files, radians inside. Transforms are `world_from_segment`: they take a point of the
 //! segment in the reference posture to its posed position.
 
+mod anatomical;
 mod catalog;
 mod forward;
 mod posture;
@@ -13,6 +14,7 @@ mod readback;
 mod skeleton;
 mod spec;
 
+pub use anatomical::{SolvedAnatomical, ANATOMICAL_TOL_DEG};
 pub use catalog::Catalog;
 pub use forward::{apply_rigid, rotation_about, Pose};
 pub use posture::{Posture, PostureError, RangeWarning, POSTURE_VERSION, PRESET_FILES};
@@ -39,6 +41,8 @@ pub enum ModelSkeletonError {
     Anatomy(#[from] AnatomyError),
     #[error(transparent)]
     Skeleton(#[from] SkeletonError),
+    #[error(transparent)]
+    Posture(#[from] PostureError),
 }
 
 impl Skeleton {

@@ -1,6 +1,9 @@
 //! Postures: one angle per motion (degrees, relative to the model's reference posture), as JSON
 //! files (`{"version": 1, "angles": {"knee_r.flexion": 30}}`) and as the page's URL fragment
-//! (`#pose=knee_r.flexion:30,hip_l.abduction:15`).
+//! (`#pose=knee_r.flexion:30,hip_l.abduction:15`). A file with `"from": "anatomical"` counts its
+//! angles from the anatomical position instead, every motion it leaves out at 0 there (the presets
+//! do: a seated occupant is seated whatever posture the model stands in); it is turned into angles
+//! from a model's reference posture by `Skeleton::solve_anatomical`.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -57,6 +60,8 @@ pub enum PostureError {
     NonFinite { motion: String },
     #[error("URL fragment: {0}")]
     Fragment(String),
+    #[error("the posture counts from the anatomical position; turn it into angles from the model's reference posture first (`Skeleton::solve_anatomical`)")]
+    Anatomical,
 }
 
 /// An angle beyond a motion's normal range: allowed, but flagged.
@@ -101,12 +106,15 @@ impl fmt::Display for RangeWarning {
     }
 }
 
-/// A posture: angles in degrees by motion id, relative to the model's reference posture. Sorted, so
-/// every output is deterministic.
+/// A posture: angles in degrees by motion id, relative to the model's reference posture (or, when
+/// `anatomical`, from the anatomical position). Sorted, so every output is deterministic.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Posture {
     pub description: Option<String>,
     pub angles_deg: BTreeMap<String, f64>,
+    /// The angles count from the anatomical position, and a motion left out is at 0 there (a file's
+    /// `"from": "anatomical"`); posing needs `Skeleton::solve_anatomical` first.
+    pub anatomical: bool,
 }
 
 impl Posture {
@@ -118,6 +126,35 @@ impl Posture {
     pub fn with(mut self, motion: &str, angle_deg: f64) -> Self {
         self.angles_deg.insert(motion.to_owned(), angle_deg);
         self
+    }
+
+    /// The first estimate of an anatomical posture as angles from the reference posture of a model
+    /// whose reference posture has the anatomical angles `reference`
+    /// (`Skeleton::anatomical_angles_deg`): its angle minus the reference's, for every motion read
+    /// back (one it leaves out brought to 0 anatomically), the other motions as given (their angles
+    /// count from their neutral either way). Exact for a hinge; for a joint turned about more than
+    /// one axis at rest `Skeleton::solve_anatomical` solves for the angles from here. A posture
+    /// that is not anatomical is returned as it is.
+    pub fn on_reference(&self, catalog: &Catalog, reference: &BTreeMap<String, f64>) -> Posture {
+        if !self.anatomical {
+            return self.clone();
+        }
+        let mut angles_deg = self.angles_deg.clone();
+        for (id, &r) in reference {
+            if catalog.motion(id).is_none_or(|m| m.coupled.is_some()) {
+                continue;
+            }
+            let given = self.angles_deg.get(id).copied();
+            let deg = given.unwrap_or(0.0) - r;
+            if given.is_some() || deg != 0.0 {
+                angles_deg.insert(id.clone(), deg);
+            }
+        }
+        Posture {
+            description: self.description.clone(),
+            angles_deg,
+            anatomical: false,
+        }
     }
 
     /// Refuse unknown or coupled motions and non-finite angles (naming the motion); return a warning
@@ -185,10 +222,10 @@ impl Posture {
             reason: "should be an object".into(),
         })?;
         for k in obj.keys() {
-            if !matches!(k.as_str(), "version" | "angles" | "description") {
+            if !matches!(k.as_str(), "version" | "angles" | "description" | "from") {
                 return Err(PostureError::Field {
                     field: k.clone(),
-                    reason: "is not a posture field (version, description, angles)".into(),
+                    reason: "is not a posture field (version, description, from, angles)".into(),
                 });
             }
         }
@@ -223,9 +260,23 @@ impl Posture {
                 field: "angles".into(),
                 reason: "should be an object of motion ids to degrees".into(),
             })?;
+        let anatomical = match obj.get("from") {
+            None | Some(Value::Null) => false,
+            Some(Value::String(s)) if s == "reference" => false,
+            Some(Value::String(s)) if s == "anatomical" => true,
+            Some(other) => {
+                return Err(PostureError::Field {
+                    field: "from".into(),
+                    reason: format!(
+                        "should be \"reference\" (the model's reference posture, the default) or \"anatomical\", not {other}"
+                    ),
+                })
+            }
+        };
         let mut p = Posture {
             description,
             angles_deg: BTreeMap::new(),
+            anatomical,
         };
         for (id, value) in angles {
             let deg = match value {
@@ -255,6 +306,9 @@ impl Posture {
         top.insert("version".into(), Value::from(POSTURE_VERSION));
         if let Some(d) = &self.description {
             top.insert("description".into(), Value::from(d.as_str()));
+        }
+        if self.anatomical {
+            top.insert("from".into(), Value::from("anatomical"));
         }
         top.insert("angles".into(), Value::Object(angles));
         let mut text = serde_json::to_string_pretty(&Value::Object(top)).unwrap_or_default();
@@ -325,6 +379,7 @@ impl Posture {
         Posture {
             description: self.description.clone(),
             angles_deg,
+            anatomical: self.anatomical,
         }
     }
 }
@@ -356,6 +411,45 @@ mod tests {
             let (again, _) = Posture::from_json(p.to_json().as_bytes(), &cat).expect(name);
             assert_eq!(again, p, "{name}");
         }
+    }
+
+    /// An anatomical posture on a model whose reference posture is abducted 42.1 deg at the right
+    /// shoulder and flexed 2.2 at the right knee (the A-pose body): each angle less the reference's,
+    /// the shoulder it leaves out brought to 0 anatomically, a motion not read back as given.
+    #[test]
+    fn an_anatomical_posture_counts_from_the_models_reference() {
+        let cat = Catalog::builtin().expect("joints load");
+        let text = br#"{"version": 1, "from": "anatomical",
+            "angles": {"knee_r.flexion": 90, "knee_r.internal_rotation": 10}}"#;
+        let (p, warnings) = Posture::from_json(text, &cat).expect("reads");
+        assert!(p.anatomical && warnings.is_empty());
+        let reference: BTreeMap<String, f64> = [
+            ("shoulder_r.abduction".to_string(), 42.1),
+            ("knee_r.flexion".to_string(), 2.2),
+            ("hip_r.flexion".to_string(), 0.0),
+        ]
+        .into();
+        let q = p.on_reference(&cat, &reference);
+        assert!(!q.anatomical);
+        let want: BTreeMap<String, f64> = [
+            ("knee_r.flexion".to_string(), 90.0 - 2.2),
+            ("knee_r.internal_rotation".to_string(), 10.0),
+            ("shoulder_r.abduction".to_string(), -42.1),
+        ]
+        .into();
+        assert_eq!(q.angles_deg, want);
+        // Not anatomical: as it is.
+        let rel = Posture::new().with("knee_r.flexion", 90.0);
+        assert_eq!(rel.on_reference(&cat, &reference), rel);
+        // The file round trip keeps where it counts from; an unknown origin is refused by name.
+        let (again, _) = Posture::from_json(p.to_json().as_bytes(), &cat).expect("json");
+        assert_eq!(again, p);
+        let e = Posture::from_json(br#"{"version": 1, "from": "seated", "angles": {}}"#, &cat)
+            .expect_err("from");
+        assert!(
+            matches!(e, PostureError::Field { ref field, .. } if field == "from"),
+            "{e}"
+        );
     }
 
     #[test]

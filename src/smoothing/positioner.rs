@@ -313,6 +313,7 @@ impl Positioner {
             let t = k as f64 / steps as f64;
             let p = Posture {
                 description: None,
+                anatomical: posture.anatomical,
                 angles_deg: posture
                     .angles_deg
                     .iter()

@@ -413,6 +413,8 @@ impl Session {
             .iter()
             .filter_map(|(file, text)| {
                 let (p, _) = Posture::from_json(text.as_bytes(), &self.catalog).ok()?;
+                // As slider angles: an anatomical preset from this model's reference posture.
+                let (p, _) = self.solve_anatomical(&p).ok()?;
                 let name = file.trim_end_matches(".json").to_string();
                 Some((
                     name,
@@ -535,6 +537,31 @@ impl Session {
         Ok(json!({"warnings": Self::warnings_json(&w)}).to_string())
     }
 
+    /// An anatomical posture as angles from this model's reference posture
+    /// (`Skeleton::solve_anatomical`), with a warning for each angle it cannot meet.
+    fn solve_anatomical(&self, posture: &Posture) -> Result<(Posture, Vec<String>), String> {
+        let bound: BTreeSet<String> = self.binding.segments.keys().cloned().collect();
+        let solved = self
+            .skeleton
+            .solve_anatomical(
+                &self.catalog,
+                &self.landmarks,
+                &self.landmark_segment,
+                &bound,
+                posture,
+            )
+            .map_err(posture_error)?;
+        let unmet = solved
+            .unmet
+            .iter()
+            .map(|(id, got)| match got {
+                None => format!("{id}: the anatomical angle cannot be read in this posture (the limb lies along its axis) and is not met"),
+                Some(a) => format!("{id}: the anatomical angle is met only to {a:.3} deg"),
+            })
+            .collect();
+        Ok((solved.posture, unmet))
+    }
+
     /// Replace the posture with every valid angle of `angles`; the bad ones are reported.
     fn replace(
         &mut self,
@@ -558,7 +585,9 @@ impl Session {
         json!({"warnings": warnings, "errors": errors}).to_string()
     }
 
-    /// Replace the posture from posture JSON (a file's text, or `{"angles": {...}}`).
+    /// Replace the posture from posture JSON (a file's text, or `{"angles": {...}}`; with `"from":
+    /// "anatomical"` its angles count from the anatomical position and are turned into angles from
+    /// this model's reference posture, `Posture::on_reference`).
     pub fn set_posture(&mut self, text: &str) -> String {
         let v: Value = match serde_json::from_str(text) {
             Ok(v) => v,
@@ -580,7 +609,18 @@ impl Session {
             errors.push("posture: angles: should be an object of motion ids to degrees".into());
             return json!({"warnings": [], "errors": errors}).to_string();
         };
-        let items = angles
+        let anatomical = match v.get("from") {
+            None | Some(Value::Null) => false,
+            Some(f) if f == "reference" => false,
+            Some(f) if f == "anatomical" => true,
+            Some(other) => {
+                errors.push(format!(
+                    "posture: from: should be \"reference\" (the model's reference posture, the default) or \"anatomical\", not {other}"
+                ));
+                return json!({"warnings": [], "errors": errors}).to_string();
+            }
+        };
+        let mut items: Vec<(String, Result<f64, String>)> = angles
             .iter()
             .map(|(id, value)| {
                 let deg = value
@@ -589,7 +629,41 @@ impl Session {
                 (id.clone(), deg)
             })
             .collect();
-        self.replace(items, errors)
+        let mut warnings = Vec::new();
+        if anatomical {
+            // The settable angles solved for from this model's reference posture, as `repose
+            // pose` does; the rest stay for `replace` to report.
+            let settable = |id: &str| self.catalog.motion(id).is_some_and(|m| m.coupled.is_none());
+            let given = Posture {
+                anatomical: true,
+                angles_deg: items
+                    .iter()
+                    .filter(|(id, _)| settable(id))
+                    .filter_map(|(id, d)| d.as_ref().ok().map(|&d| (id.clone(), d)))
+                    .collect(),
+                ..Posture::new()
+            };
+            match self.solve_anatomical(&given) {
+                Ok((solved, unmet)) => {
+                    items.retain(|(id, d)| !settable(id) || d.is_err());
+                    items.extend(solved.angles_deg.into_iter().map(|(id, d)| (id, Ok(d))));
+                    warnings = unmet;
+                }
+                Err(e) => {
+                    errors.push(e);
+                    return json!({"warnings": [], "errors": errors}).to_string();
+                }
+            }
+        }
+        let out = self.replace(items, errors);
+        if warnings.is_empty() {
+            return out;
+        }
+        let mut v: Value = serde_json::from_str(&out).unwrap_or_default();
+        if let Some(w) = v.get_mut("warnings").and_then(Value::as_array_mut) {
+            w.extend(warnings.into_iter().map(Value::from));
+        }
+        v.to_string()
     }
 
     /// Replace the posture from a URL fragment (`#pose=id:deg,...`); bad items are reported and

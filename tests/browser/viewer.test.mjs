@@ -263,7 +263,12 @@ test('presets, mirror and the teaching panel', async () => {
   assert.ok(presets.some((p) => /seated/.test(p)), `presets: ${presets}`);
   await page.selectOption('#preset', 'seated_occupant');
   const seated = (await page.evaluate(() => window.repose.posture())).angles;
-  assert.equal(seated['knee_r.flexion'], 90);
+  // The presets count from the anatomical position: on the A-pose body the sliders take its
+  // reference posture off (the knee, a hinge, exactly; the shoulders, solved for, come down from
+  // their 42 deg of abduction).
+  const reference = (await page.evaluate(() => window.repose.info())).reference;
+  assert.ok(Math.abs(seated['knee_r.flexion'] - (90 - reference['knee_r.flexion'])) < 1e-3, `seated knee ${seated['knee_r.flexion']}`);
+  assert.ok(reference['shoulder_r.abduction'] > 40 && seated['shoulder_r.abduction'] < -30, `seated shoulder ${seated['shoulder_r.abduction']}`);
   await page.evaluate(() => window.repose.setPosture({ 'shoulder_r.abduction': 40 }));
   await page.click('#mirror');
   const m = (await page.evaluate(() => window.repose.posture())).angles;
