@@ -352,5 +352,33 @@ fn body_writes_a_deck_and_its_binding() {
             );
         }
     }
+    // The presets count from the anatomical position: seated, the A-pose body's arms come down
+    // (a negative abduction from its reference) and the one reading undefined there is named.
+    let preset = Path::new(env!("CARGO_MANIFEST_DIR")).join("joints/presets/seated_occupant.json");
+    let out = repose(&[
+        "pose",
+        s(&deck),
+        "--rigid-only",
+        "--posture",
+        s(&preset),
+        "-o",
+        s(&c),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let said = format!("{}{}", stdout(&out), stderr(&out));
+    assert!(said.contains("shoulder_r.abduction:-"), "{said}");
+    assert!(
+        said.contains(
+            "warning: hip_r.abduction: 5 deg from the anatomical position cannot be read"
+        ),
+        "{said}"
+    );
+    let out = repose(&["posture", "check", s(&preset)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stdout(&out).contains("\"from\": \"anatomical\""),
+        "{}",
+        stdout(&out)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

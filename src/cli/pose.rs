@@ -567,7 +567,7 @@ fn on_model(
             let want = posture.angles_deg.get(id).copied().unwrap_or(0.0);
             match got {
                 None => eprintln!(
-                    "warning: {id}: {want} deg from the anatomical position cannot be read in this posture (the limb lies along its axis), so it is not met; the other angles are"
+                    "warning: {id}: {want} deg from the anatomical position cannot be read in this posture (the limb lies along its axis) and is not met; every other angle is"
                 ),
                 Some(a) => eprintln!(
                     "warning: {id}: {want} deg from the anatomical position is met only to {a:.3} deg"
