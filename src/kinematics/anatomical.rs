@@ -18,8 +18,10 @@ use super::{Catalog, ModelSkeletonError, Posture, PostureError, Skeleton};
 use crate::anatomy::Binding;
 use crate::model::FeModel;
 
-/// How closely the readings must meet the posture's angles, degrees.
+/// How closely the solve aims to meet the posture's angles, degrees.
 pub const ANATOMICAL_TOL_DEG: f64 = 1e-6;
+/// How far off a reading may end before its motion counts as unmet, degrees.
+const MET_DEG: f64 = 1e-3;
 /// The finite-difference step, degrees.
 const STEP_DEG: f64 = 1e-4;
 /// The largest change of one angle in one iteration, degrees.
@@ -29,8 +31,8 @@ const ITERATIONS: usize = 40;
 
 /// An anatomical posture as angles from the reference posture, and the motions whose anatomical
 /// angle it could not meet there (their reading undefined in that posture, as hip abduction at 90
-/// deg of flexion, where the thigh lies along the abduction axis; or not met to
-/// [`ANATOMICAL_TOL_DEG`]), with the angle read (None: undefined).
+/// deg of flexion, where the thigh lies along the abduction axis; or more than 1e-3 deg off), with
+/// the angle read (None: undefined).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolvedAnatomical {
     pub posture: Posture,
@@ -65,8 +67,7 @@ impl Skeleton {
                 .map(|(name, &x)| {
                     let t = landmark_segment
                         .get(name)
-                        .and_then(|s| self.segment_index(s))
-                        .map(|i| pose.world_from_segment[i]);
+                        .and_then(|s| pose.world_from(self, s));
                     let y = t.map_or(x, |t| {
                         let q = t * Point3::from(x);
                         [q.x, q.y, q.z]
@@ -122,7 +123,7 @@ impl Skeleton {
         let unmet = unknowns
             .iter()
             .filter_map(|id| match now.get(*id) {
-                Some(&v) if (v - target(id)).abs() <= 1e3 * ANATOMICAL_TOL_DEG => None,
+                Some(&v) if (v - target(id)).abs() <= MET_DEG => None,
                 got => Some(((*id).clone(), got.copied())),
             })
             .collect();

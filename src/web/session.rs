@@ -562,14 +562,15 @@ impl Session {
         Ok((solved.posture, unmet))
     }
 
-    /// Replace the posture with every valid angle of `angles`; the bad ones are reported.
+    /// Replace the posture with every valid angle of `angles`; the bad ones are reported, after
+    /// `errors` and `warnings` found before.
     fn replace(
         &mut self,
         angles: Vec<(String, Result<f64, String>)>,
         mut errors: Vec<String>,
+        mut warnings: Vec<String>,
     ) -> String {
         let mut posture = Posture::new();
-        let mut warnings = Vec::new();
         for (id, deg) in angles {
             match deg.and_then(|d| self.check(&id, d).map(|w| (d, w))) {
                 Ok((d, w)) => {
@@ -587,7 +588,7 @@ impl Session {
 
     /// Replace the posture from posture JSON (a file's text, or `{"angles": {...}}`; with `"from":
     /// "anatomical"` its angles count from the anatomical position and are turned into angles from
-    /// this model's reference posture, `Posture::on_reference`).
+    /// this model's reference posture, `Skeleton::solve_anatomical`).
     pub fn set_posture(&mut self, text: &str) -> String {
         let v: Value = match serde_json::from_str(text) {
             Ok(v) => v,
@@ -655,15 +656,7 @@ impl Session {
                 }
             }
         }
-        let out = self.replace(items, errors);
-        if warnings.is_empty() {
-            return out;
-        }
-        let mut v: Value = serde_json::from_str(&out).unwrap_or_default();
-        if let Some(w) = v.get_mut("warnings").and_then(Value::as_array_mut) {
-            w.extend(warnings.into_iter().map(Value::from));
-        }
-        v.to_string()
+        self.replace(items, errors, warnings)
     }
 
     /// Replace the posture from a URL fragment (`#pose=id:deg,...`); bad items are reported and
@@ -678,7 +671,7 @@ impl Session {
                     "URL fragment '{fragment}': it should start with `pose=`"
                 )]
             };
-            return self.replace(Vec::new(), errors);
+            return self.replace(Vec::new(), errors, Vec::new());
         };
         let mut errors = Vec::new();
         let mut seen = BTreeSet::new();
@@ -704,7 +697,7 @@ impl Session {
                 .ok_or_else(|| format!("motion '{id}': '{deg}' is not a finite number of degrees"));
             items.push((id.to_string(), d));
         }
-        self.replace(items, errors)
+        self.replace(items, errors, Vec::new())
     }
 
     pub fn posture(&self) -> &Posture {
