@@ -1745,6 +1745,52 @@ mod on_the_reference_body {
         assert!(worst >= 0.2, "min scaled Jacobian {worst}");
     }
 
+    /// Right shoulder abduction 91.1 deg, one try a blend: the kriged try (10 steps, refined)
+    /// leaves a hex below 0.2 (measured: one at 0.198, and so do all of the eight and sixteen tries
+    /// in more steps), so `pose_refined` makes the try again rotation-aware, which the refinement
+    /// leaves clean, and keeps it: its positions are those of the rotation-aware try alone, bit
+    /// for bit, with both tries counted. With `other_blend` off the kriged try is the result.
+    #[test]
+    fn a_refined_pose_tries_the_other_blend_when_its_own_tries_leave_bad_hexes() {
+        let b = standard();
+        let p = positioner();
+        let options = PrepareOptions::default();
+        let posture = Posture::new().with("shoulder_r.abduction", 91.1);
+        let refine = repose::smoothing::Refine {
+            tries: 1,
+            ..repose::smoothing::Refine::stepped(10.0)
+        };
+        let alone = |blend: Blend| {
+            p.pose_refined(
+                &b.model,
+                &posture,
+                blend,
+                &options,
+                &repose::smoothing::Refine {
+                    other_blend: false,
+                    ..refine
+                },
+            )
+            .expect("poses")
+        };
+        let kriged = alone(Blend::Kriging);
+        assert!(kriged.badness() != (0, 0), "{:?}", kriged.refine);
+        assert_eq!((kriged.blend, kriged.tries), (Blend::Kriging, 1));
+        let r = p
+            .pose_refined(&b.model, &posture, Blend::Kriging, &options, &refine)
+            .expect("poses");
+        assert_eq!(
+            (r.blend, r.steps, r.tries, r.badness()),
+            (Blend::RotationAware, 10, 2, (0, 0)),
+            "{:?}",
+            r.refine
+        );
+        let aware = alone(Blend::RotationAware);
+        assert!(r.positions == aware.positions, "not the rotation-aware try");
+        let worst = worst_hex(&b.model, &r.positions);
+        assert!(worst >= 0.2, "min scaled Jacobian {worst}");
+    }
+
     /// Elbow flexion 115 deg, stepped and refined: the untangling's moves of the bad hexes' own
     /// nodes leave one skin-layer hex of the elbow pit at a scaled Jacobian of 0.15 (measured);
     /// polishing the nodes around it worst first makes room for it, and every hex ends at 0.2 or

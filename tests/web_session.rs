@@ -507,6 +507,7 @@ fn refine_is_stepped_posing_and_untangling_and_adopting_checks_its_input() {
     assert_eq!(summary["steps"], 7);
     // The first try leaves no hex bad, so it is the only one.
     assert_eq!(summary["tries"], 1);
+    assert_eq!(summary["rotation_aware"], false);
     assert_eq!(summary["below_after"], 0);
     let (model, att, _) = fegltf::read_glb_full(glb()).expect("glb");
     let binding = Binding::from_value(&att["binding"]).expect("binding");

@@ -933,7 +933,8 @@ async function refine(maxStep = 10) {
   $('refine-state').textContent = 'Refining in the background…';
   setStatus('Refining the posture for export (stepped posing, untangling)…');
   try {
-    const r = await refineInWorker(state.source, state.handle.prepared_bytes() ?? null, state.handle.posture(), $('rotation-aware').checked, maxStep);
+    const aware = $('rotation-aware').checked;
+    const r = await refineInWorker(state.source, state.handle.prepared_bytes() ?? null, state.handle.posture(), aware, maxStep);
     if (loadId !== state.loadId || state.handle.fragment() !== fragment) {
       $('refine-state').textContent = 'The posture changed while refining: refine again.';
       return null;
@@ -941,7 +942,7 @@ async function refine(maxStep = 10) {
     state.handle.adopt_positions(r.positions);
     state.refined = fragment;
     const s = r.summary;
-    const text = `Refined in ${s.steps} step${s.steps === 1 ? '' : 's'}${s.tries > 1 ? ` (the best of ${s.tries} tries)` : ''}, ${(r.ms / 1000).toFixed(1)} s: inverted hexes ${s.inverted_before} → ${s.inverted_after}, below 0.2 ${s.below_before} → ${s.below_after} (${s.relaxed ? 'tissue relaxed first, ' : ''}${s.moved} soft-tissue nodes moved${s.pushed_out ? `, ${s.pushed_out} out of the bones they slide on` : ''}). Exports carry it until the next change.`;
+    const text = `Refined in ${s.steps} step${s.steps === 1 ? '' : 's'}${s.tries > 1 ? ` (the best of ${s.tries} tries)` : ''}${s.rotation_aware !== aware ? (s.rotation_aware ? ', rotation-aware' : ', plain kriging') : ''}, ${(r.ms / 1000).toFixed(1)} s: inverted hexes ${s.inverted_before} → ${s.inverted_after}, below 0.2 ${s.below_before} → ${s.below_after} (${s.relaxed ? 'tissue relaxed first, ' : ''}${s.moved} soft-tissue nodes moved${s.pushed_out ? `, ${s.pushed_out} out of the bones they slide on` : ''}). Exports carry it until the next change.`;
     $('refine-state').textContent = text;
     setStatus(text);
     invalidate();

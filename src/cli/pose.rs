@@ -9,7 +9,7 @@ use repose::kinematics::{apply_rigid, Catalog, Posture, RangeWarning, Skeleton};
 use repose::model::FeModel;
 use repose::smoothing::{
     bone_segments, drifting, joint_pairs, merge, steps_for, tolerance, Blend, Positioner,
-    PrepareOptions, Refine,
+    PrepareOptions, Refine, RefinedPose,
 };
 
 use super::load;
@@ -163,7 +163,8 @@ pub struct StepArgs {
     /// master side) out onto it, then the soft-tissue nodes of hexes whose scaled Jacobian fell
     /// below 0.2 (bones stay, the skin and those nodes slide in their tangent planes) until none is
     /// below or no move helps. If hexes stay below, the posture is reached again in one step more
-    /// and refined again, up to --tries tries, and the best kept. Prints what it did.
+    /// and refined again, up to --tries tries; if all of them leave hexes below, the same tries
+    /// are made in the other blend (see --one-blend), and the best kept. Prints what it did.
     #[arg(long)]
     pub untangle: bool,
     /// With --untangle: the most tries, each in one step more than the one before, while hexes stay
@@ -171,6 +172,11 @@ pub struct StepArgs {
     /// a stepped pose and a refinement; 1 makes only the first.
     #[arg(long, value_name = "N", default_value_t = Refine::DEFAULT_TRIES, requires = "untangle")]
     pub tries: usize,
+    /// With --untangle: make the tries in the chosen blend only. By default, when every one of
+    /// them leaves a hex below 0.2, they are made again in the other blend (rotation-aware, or
+    /// plain kriging with --rotation-aware) and the best of all kept.
+    #[arg(long, requires = "untangle")]
+    pub one_blend: bool,
 }
 
 impl StepArgs {
@@ -190,6 +196,7 @@ impl StepArgs {
         }
         Ok(Refine {
             tries: self.tries,
+            other_blend: !self.one_blend,
             ..Refine::stepped(self.max_step()?.unwrap_or(f64::INFINITY))
         })
     }
@@ -297,13 +304,12 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     } else {
         Blend::Kriging
     };
-    let mut untangle_with = None;
     let (after, how, bone) = if let Some((options, max_step, refine)) = smoothing {
         let positioner = positioner_of(&cat, &loaded, &binding, &model_path, &options)?;
         let mut steps = max_step.map_or(1, |d| steps_for(&posture, d));
         let positions = if args.steps.untangle {
             let r = positioner.pose_refined(&loaded.model, &posture, blend, &options, &refine)?;
-            untangle_with = Some((r.refine, refine.target, r.tries, steps));
+            print_untangled(&r, &refine, steps, blend);
             steps = r.steps;
             r.positions
         } else {
@@ -339,15 +345,6 @@ pub fn pose(args: PoseArgs) -> Result<()> {
         )
     };
     let mut after = after;
-    if let Some((q, target, tries, first)) = &untangle_with {
-        let r = &q.untangle;
-        println!(
-            "untangled{}: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {target} {} -> {}, inverted {} -> {}{}",
-            if q.relaxed { " (the tissue around the bad hexes relaxed first)" } else { "" },
-            q.pushed_out, r.moved, r.below_before, r.below_after, r.inverted_before, r.inverted_after,
-            if *tries > 1 { format!(" (the best of {tries} tries in {first} to {} steps)", first + tries - 1) } else { String::new() }
-        );
-    }
     let declared: Vec<(u64, u64)> = repose::io::keyword::joint_node_pairs(&loaded.model)
         .into_iter()
         .map(|p| p.nodes)
@@ -716,4 +713,29 @@ pub fn posture_read(model: &Path, reference: Option<&Path>, binding: Option<&Pat
         eprintln!("warning: no landmark observes {m}; read as 0");
     }
     Ok(())
+}
+
+/// What `--untangle` did: the refinement of the try kept, and which tries were made (`first`: the
+/// first try's steps; the other blend's tries, made when all of `blend`'s leave a hex bad, count in
+/// `r.tries`).
+fn print_untangled(r: &RefinedPose, refine: &Refine, first: usize, blend: Blend) {
+    let (q, target) = (&r.refine, refine.target);
+    let u = &q.untangle;
+    let last = first + r.tries.min(refine.tries) - 1;
+    let tries = if r.tries > 1 {
+        format!(" (the best of {} tries in {first} to {last} steps", r.tries)
+            + match (r.tries > refine.tries, r.blend) {
+                (false, _) => ")",
+                (true, b) if b == blend => ", in both blends)",
+                (true, Blend::Kriging) => ", in both blends, the one kept plain kriging)",
+                (true, Blend::RotationAware) => ", in both blends, the one kept rotation-aware)",
+            }
+    } else {
+        String::new()
+    };
+    println!(
+        "untangled{}: {} soft-tissue nodes moved out of the bones they slide on, {} moved; hexes below {target} {} -> {}, inverted {} -> {}{tries}",
+        if q.relaxed { " (the tissue around the bad hexes relaxed first)" } else { "" },
+        q.pushed_out, u.moved, u.below_before, u.below_after, u.inverted_before, u.inverted_after,
+    );
 }

@@ -63,6 +63,16 @@ pub enum Blend {
     RotationAware,
 }
 
+impl Blend {
+    /// The other blend (kriging for rotation-aware and back).
+    pub fn other(self) -> Self {
+        match self {
+            Blend::Kriging => Blend::RotationAware,
+            Blend::RotationAware => Blend::Kriging,
+        }
+    }
+}
+
 fn point(
     p: &PointSpec,
     landmarks: &BTreeMap<String, [f64; 3]>,
@@ -394,7 +404,13 @@ impl Positioner {
     /// below the target, the posture is reached again in one step more, up to `refine.tries` tries
     /// in all, and the best kept (fewest inverted hexes, then fewest below the target; the earlier
     /// on a tie). A try that leaves none ends the search: a posture the first try refines cleanly
-    /// costs one try, one past the motion's limit all `refine.tries` of them.
+    /// costs one try, one past the motion's limit all `refine.tries` of them. With
+    /// `refine.other_blend`, when every try in `blend` leaves a hex bad, the same tries are made in
+    /// the other blend ([`Blend::other`]) and the best of all kept (`blend`'s on a tie): the two
+    /// blends put the tissue differently, so near a limit one may refine cleanly where the other
+    /// does not (right shoulder abduction 91.1 deg: the eight kriged tries leave a hex at 0.198,
+    /// the first rotation-aware try none). A posture `blend` refines cleanly is refined exactly as
+    /// without it.
     pub fn pose_refined(
         &self,
         model: &FeModel,
@@ -403,7 +419,7 @@ impl Positioner {
         options: &PrepareOptions,
         refine: &Refine,
     ) -> Result<RefinedPose, PositionerError> {
-        let attempt = |steps: usize| -> Result<RefinedPose, PositionerError> {
+        let attempt = |blend: Blend, steps: usize| -> Result<RefinedPose, PositionerError> {
             let mut positions = self.pose_stepped(posture, blend, steps, options)?;
             let report = refine_positions(
                 model,
@@ -414,21 +430,34 @@ impl Positioner {
             );
             Ok(RefinedPose {
                 positions,
+                blend,
                 steps,
                 tries: 1,
                 refine: report,
             })
         };
         let first = steps_for(posture, refine.max_step_deg);
-        let mut best = attempt(first)?;
-        for steps in first + 1..first + refine.tries.max(1) {
-            if best.badness() == (0, 0) {
-                break;
+        let tries_in = |blend: Blend| -> Result<RefinedPose, PositionerError> {
+            let mut best = attempt(blend, first)?;
+            for steps in first + 1..first + refine.tries.max(1) {
+                if best.badness() == (0, 0) {
+                    break;
+                }
+                let next = attempt(blend, steps)?;
+                let tries = best.tries + 1;
+                if next.badness() < best.badness() {
+                    best = next;
+                }
+                best.tries = tries;
             }
-            let next = attempt(steps)?;
-            let tries = best.tries + 1;
-            if next.badness() < best.badness() {
-                best = next;
+            Ok(best)
+        };
+        let mut best = tries_in(blend)?;
+        if refine.other_blend && best.badness() != (0, 0) {
+            let other = tries_in(blend.other())?;
+            let tries = best.tries + other.tries;
+            if other.badness() < best.badness() {
+                best = other;
             }
             best.tries = tries;
         }
@@ -458,13 +487,15 @@ impl Positioner {
 }
 
 /// How [`Positioner::pose_refined`] refines: steps of at most `max_step_deg` (infinite: one
-/// step), the scaled Jacobian the untangling aims for, and the most tries, each in one step more
-/// than the one before.
+/// step), the scaled Jacobian the untangling aims for, the most tries, each in one step more
+/// than the one before, and whether the same tries are made in the other blend when all of them
+/// leave a hex bad.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Refine {
     pub max_step_deg: f64,
     pub target: f64,
     pub tries: usize,
+    pub other_blend: bool,
 }
 
 impl Refine {
@@ -473,21 +504,24 @@ impl Refine {
     /// The scaled Jacobian the untangling aims for by default (`repose pose --untangle`, the page).
     pub const TARGET: f64 = 0.2;
 
-    /// Steps of at most `max_step_deg`, aiming at a scaled Jacobian of 0.2, with the default tries.
+    /// Steps of at most `max_step_deg`, aiming at a scaled Jacobian of 0.2, with the default tries,
+    /// in the other blend too when they fail.
     pub fn stepped(max_step_deg: f64) -> Self {
         Refine {
             max_step_deg,
             target: Self::TARGET,
             tries: Self::DEFAULT_TRIES,
+            other_blend: true,
         }
     }
 }
 
-/// What [`Positioner::pose_refined`] gives: the positions of the best try, its step count, the
-/// tries made and what the refinement of the best try did.
+/// What [`Positioner::pose_refined`] gives: the positions of the best try, its blend and step
+/// count, the tries made (in both blends) and what the refinement of the best try did.
 #[derive(Clone, Debug)]
 pub struct RefinedPose {
     pub positions: Vec<[f64; 3]>,
+    pub blend: Blend,
     pub steps: usize,
     pub tries: usize,
     pub refine: RefineReport,

@@ -236,6 +236,7 @@ pub fn refine_model(
     let summary = json!({
         "steps": refined.steps,
         "tries": refined.tries,
+        "rotation_aware": refined.blend == Blend::RotationAware,
         "pushed_out": q.pushed_out,
         "relaxed": q.relaxed,
         "moved": r.moved,
