@@ -17,7 +17,8 @@
 //! angle posed as `repose pose --set MOTION=ANGLE` would pose it; 0: no bisection). Prints Markdown.
 //!
 //! A refined angle is what the command gives: when the refinement of the first try leaves a hex
-//! bad, the tries in more steps (`Positioner::pose_refined`) are made too, the best kept.
+//! bad, the tries in more steps (`Positioner::pose_refined`) are made too, and when all of them
+//! leave one, the same tries rotation-aware; the best kept.
 //!
 //! `cargo run --release --example motion_limits -- BODY.glb [--step 10] [--resolution 1]
 //!  [--only MOTION[+|-]]... [--tries N] [--feed]` (`--only`: that motion, or only its positive or
