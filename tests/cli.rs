@@ -380,5 +380,43 @@ fn body_writes_a_deck_and_its_binding() {
         "{}",
         stdout(&out)
     );
+
+    // Knee flexion 150 deg, past its range, refined in two tries: both kriged tries leave hexes
+    // below 0.2 and the first rotation-aware try none (measured), so that one is written; with
+    // --one-blend the kriged tries' best is, with hexes left below.
+    let refine = |more: &[&str]| {
+        let mut args = vec![
+            "pose",
+            s(&deck),
+            "--set",
+            "knee_r.flexion=150",
+            "--stepped",
+            "10",
+            "--untangle",
+            "--tries",
+            "2",
+            "-o",
+            s(&c),
+        ];
+        args.extend_from_slice(more);
+        let out = repose(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        stdout(&out)
+    };
+    let both = refine(&[]);
+    assert!(
+        both.contains(
+            "(the best of 3 tries in 15 to 16 steps, in both blends, the one kept rotation-aware)"
+        ) && both.contains(" -> 0, inverted ")
+            && both.contains("by kriging, rotation-aware, in 15 steps"),
+        "{both}"
+    );
+    let one = refine(&["--one-blend"]);
+    assert!(
+        one.contains("(the best of 2 tries in 15 to 16 steps)")
+            && !one.contains(" -> 0, inverted ")
+            && !one.contains("rotation-aware"),
+        "{one}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

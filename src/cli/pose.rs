@@ -307,10 +307,12 @@ pub fn pose(args: PoseArgs) -> Result<()> {
     let (after, how, bone) = if let Some((options, max_step, refine)) = smoothing {
         let positioner = positioner_of(&cat, &loaded, &binding, &model_path, &options)?;
         let mut steps = max_step.map_or(1, |d| steps_for(&posture, d));
+        // The blend of the positions written: a refinement may keep the other blend's try.
+        let mut kept = blend;
         let positions = if args.steps.untangle {
             let r = positioner.pose_refined(&loaded.model, &posture, blend, &options, &refine)?;
             print_untangled(&r, &refine, steps, blend);
-            steps = r.steps;
+            (steps, kept) = (r.steps, r.blend);
             r.positions
         } else {
             positioner.pose_stepped(&posture, blend, steps, &options)?
@@ -331,7 +333,7 @@ pub fn pose(args: PoseArgs) -> Result<()> {
             positions,
             format!(
                 "(bones rigidly, {smoothed} soft-tissue nodes of {regions} joint regions by kriging{}{})",
-                if args.rotation_aware { ", rotation-aware" } else { "" },
+                if kept == Blend::RotationAware { ", rotation-aware" } else { "" },
                 if steps > 1 { format!(", in {steps} steps") } else { String::new() }
             ),
             positioner.bone,
