@@ -494,6 +494,7 @@ test('"Refine for export" equals `repose pose --stepped 10 --untangle`, and a la
   assert.notEqual(plainK, kText, 'refining changes the mesh at knee 70');
   const summary = await page.evaluate(() => window.repose.refine(10));
   assert.equal(summary.steps, 7);
+  assert.equal(summary.rotation_aware, false, 'the first kriged try is kept');
   assert.ok(summary.inverted_after <= summary.inverted_before, JSON.stringify(summary));
   assert.match(String(out), new RegExp(`inverted ${summary.inverted_before} -> ${summary.inverted_after}`));
   assert.match(await page.locator('#refine-state').textContent(), /Refined in 7 steps/);
